@@ -1,0 +1,34 @@
+"""rendezvous: multi-point rendezvous in multi-robot systems.
+
+A reference implementation of *Multi-Point Rendezvous in Multi-Robot Systems*: the sensing
+graph, grouping by nearest leader (Eq. 2-3), shortest-path trees, the hierarchical
+rendezvous controller (Algorithm 2), leader selection (Algorithm 3), the baselines and the
+metrics (Eq. 13-15), with a vectorized simulator and a command line.
+
+How the project reads the paper where it is ambiguous is fixed in ``docs/semantics.md``
+(rules R1-R26).
+"""
+
+from importlib.metadata import PackageNotFoundError, version as _version
+
+try:
+    __version__ = _version("rendezvous")
+except PackageNotFoundError:  # pragma: no cover - running from a source tree
+    __version__ = "0.0.0+unknown"
+
+from .errors import (  # noqa: E402
+    DisconnectedGraphError,
+    InfeasibleLeadersError,
+    MissingExtraError,
+    RendezvousError,
+    ScenarioError,
+)
+
+__all__ = [
+    "__version__",
+    "RendezvousError",
+    "ScenarioError",
+    "DisconnectedGraphError",
+    "InfeasibleLeadersError",
+    "MissingExtraError",
+]
