@@ -1,0 +1,172 @@
+"""The Python API: load a scenario, set it up, run it, get a :class:`RunResult`.
+
+>>> import rendezvous as rv
+>>> result = rv.run("scenario2_m3", seed=0)        # doctest: +SKIP
+>>> result.k_stop, round(result.d_sum, 2)          # doctest: +SKIP
+
+Seeds: a run's seed is split with :class:`numpy.random.SeedSequence` into independent
+streams for the deployment, the leader draw, the simulation and the local frames, so a
+change in one (say, random frames) never shifts another.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from . import __version__
+from .controllers import get_controller_class
+from .controllers.base import Controller
+from .deployment import jittered_grid, load_positions, random_connected, validate_positions
+from .errors import DisconnectedGraphError, ScenarioError
+from .graph import connected_components, disk_graph
+from .grouping import Forest, build_forest
+from .results import RunResult  # noqa: F401  (re-exported type)
+from .scenarios import Scenario, load_scenario
+from .sensing import Frames, random_frames
+from .sim import Simulation
+
+__all__ = ["Setup", "setup", "run", "seed_streams", "deploy", "choose_leaders"]
+
+_STREAMS = ("deployment", "leaders", "simulation", "frames")
+
+
+def seed_streams(seed: int) -> dict[str, np.random.Generator]:
+    """Independent generators for each part of a run, from one integer seed."""
+    children = np.random.SeedSequence(int(seed)).spawn(len(_STREAMS))
+    return {name: np.random.default_rng(c) for name, c in zip(_STREAMS, children)}
+
+
+@dataclass(frozen=True, eq=False)
+class Setup:
+    """A scenario made concrete: positions, graph ``A(0)``, leaders, trees, controller."""
+
+    scenario: Scenario
+    seed: int
+    positions: np.ndarray
+    graph: sp.csr_matrix
+    forest: Forest
+    leader_selection: object | None
+    frames: Frames | None
+    sim_seed: np.random.SeedSequence
+
+    def make_controller(self) -> Controller:
+        cfg = self.scenario.controller
+        cls = get_controller_class(cfg.name)
+        try:
+            return cls(**cfg.params)
+        except (TypeError, ValueError) as exc:
+            raise ScenarioError(f"controller {cfg.name!r}: {exc}") from None
+
+    def simulation(self) -> Simulation:
+        s = self.scenario
+        return Simulation(
+            self.positions,
+            self.forest,
+            self.make_controller(),
+            dt=s.dt,
+            max_speed=s.robots.max_speed,
+            sensing_range=s.robots.sensing_range,
+            merge_radius=s.merge_radius,
+            k_max=s.k_max,
+            frames=self.frames,
+            strict_range=s.sensing.strict_range,
+            record=s.output.record,
+            seed=self.sim_seed,
+        )
+
+    def resolved_config(self) -> dict:
+        cfg = self.scenario.resolved()
+        cfg["seed"] = self.seed
+        cfg["resolved"] = {
+            "leaders": self.forest.leaders.tolist(),
+            "version": __version__,
+        }
+        return cfg
+
+
+def deploy(scenario: Scenario, rng: np.random.Generator) -> np.ndarray:
+    """Initial positions ``q(0)`` of a scenario (validated)."""
+    r = scenario.robots
+    d = r.deployment
+    a = scenario.arena
+    if d.kind == "explicit":
+        q = np.array(d.positions, dtype=float)
+    elif d.kind == "file":
+        q = load_positions(d.file)
+        if r.count is not None and r.count != q.shape[0]:
+            raise ScenarioError(
+                f"robots.count is {r.count} but {d.file} holds {q.shape[0]} positions"
+            )
+    elif d.kind == "grid":
+        q = jittered_grid(r.count, d.spacing, d.jitter, rng, origin=(a.x[0], a.y[0]))
+    else:
+        q = random_connected(
+            r.count, a.x, a.y, r.sensing_range, rng,
+            min_separation=d.min_separation, max_tries=d.max_tries,
+        )
+    return validate_positions(q, min_separation=d.min_separation if d.kind == "uniform" else 0.0)
+
+
+def choose_leaders(scenario: Scenario, graph, rng: np.random.Generator):
+    """Leaders ``D`` from the scenario: given ids, Algorithm 3, or a seeded random draw."""
+    ld = scenario.leaders
+    n = graph.shape[0]
+    if ld.ids is not None:
+        return np.asarray(ld.ids, dtype=np.intp), None
+    m = ld.count
+    if m > n:
+        raise ScenarioError(f"leaders.count is {m} but there are only {n} robots")
+    if ld.selection == "random":
+        pool = np.arange(n) if ld.candidates is None else np.asarray(ld.candidates)
+        return np.sort(rng.choice(pool, size=m, replace=False)).astype(np.intp), None
+    from .leaders import select_leaders
+
+    sel = select_leaders(
+        graph,
+        m,
+        min_group_size=ld.min_group_size,
+        max_group_size=ld.max_group_size,
+        max_tree_distance=ld.max_tree_distance,
+        candidates=ld.candidates,
+        method=ld.method,
+    )
+    return np.asarray(sel.leaders, dtype=np.intp), sel
+
+
+def setup(scenario, seed: int | None = None) -> Setup:
+    """Build positions, ``A(0)``, leaders and trees for a scenario (file, preset or model)."""
+    if not isinstance(scenario, Scenario):
+        scenario = load_scenario(scenario)
+    seed = scenario.seed if seed is None else int(seed)
+    if seed < 0:
+        raise ScenarioError(f"seed must be a non-negative integer, got {seed}")
+    streams = seed_streams(seed)
+    q = deploy(scenario, streams["deployment"])
+    graph = disk_graph(q, scenario.robots.sensing_range)
+    ncomp, labels = connected_components(graph)
+    if ncomp > 1:
+        sizes = np.sort(np.bincount(labels))[::-1]
+        raise DisconnectedGraphError(
+            f"the initial sensing graph is disconnected: {ncomp} components "
+            f"(sizes {', '.join(map(str, sizes[:6]))}{', ...' if ncomp > 6 else ''}) at "
+            f"S_R = {scenario.robots.sensing_range} m; the paper assumes A(0) connected"
+        )
+    leaders, selection = choose_leaders(scenario, graph, streams["leaders"])
+    forest = build_forest(graph, leaders)
+    frames = None
+    if scenario.sensing.frames == "random":
+        frames = random_frames(q.shape[0], streams["frames"])
+    sim_seed = np.random.SeedSequence(seed).spawn(len(_STREAMS))[2]
+    return Setup(scenario, seed, q, graph, forest, selection, frames, sim_seed)
+
+
+def run(scenario, seed: int | None = None, progress=None) -> RunResult:
+    """Run a scenario (file path, preset name, mapping or :class:`Scenario`).
+
+    Returns a frozen :class:`RunResult` holding the resolved config, seed and version.
+    """
+    s = setup(scenario, seed)
+    return s.simulation().run(progress=progress, config=s.resolved_config(), seed=s.seed)

@@ -1,0 +1,46 @@
+"""Controllers: Algorithm 2 and (in later modules) the baselines.
+
+``get_controller(name, **params)`` builds one by registered name or by import path
+``package.module:Class``.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+from ..errors import ScenarioError, did_you_mean
+from .base import Command, Controller, Observation, Problem, saturate
+from .hierarchical import Hierarchical
+
+REGISTRY: dict[str, type[Controller]] = {"hierarchical": Hierarchical}
+
+__all__ = [
+    "Command",
+    "Controller",
+    "Observation",
+    "Problem",
+    "saturate",
+    "Hierarchical",
+    "REGISTRY",
+    "get_controller_class",
+]
+
+
+def get_controller_class(name: str) -> type[Controller]:
+    """A controller class by registered name or import path ``package.module:Class``."""
+    if ":" in name:
+        mod, _, cls = name.partition(":")
+        try:
+            obj = getattr(importlib.import_module(mod), cls)
+        except (ImportError, AttributeError) as exc:
+            raise ScenarioError(f"cannot import controller {name!r}: {exc}") from None
+        if not (isinstance(obj, type) and issubclass(obj, Controller)):
+            raise ScenarioError(f"{name!r} is not a rendezvous.controllers.Controller subclass")
+        return obj
+    try:
+        return REGISTRY[name]
+    except KeyError:
+        raise ScenarioError(
+            f"unknown controller {name!r}{did_you_mean(name, REGISTRY)}; "
+            f"known: {', '.join(sorted(REGISTRY))}"
+        ) from None

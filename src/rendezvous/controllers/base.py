@@ -1,0 +1,87 @@
+"""The controller protocol.
+
+A controller decides, for every robot at once, a velocity in that robot's own frame from
+what the robot senses and the messages it holds.  It never sees world coordinates.
+
+Each step the engine hands the controller an :class:`Observation`:
+
+* ``sensor`` – the only access to the world: :meth:`~rendezvous.sensing.Sensor.relative`
+  gives target positions in each observer's frame, :meth:`~rendezvous.sensing.Sensor.neighbors`
+  every neighbour within ``S_R``;
+* ``parent``, ``root`` – the tree ``T(k)`` as the robots know it: robot ``u`` holds its
+  own parent's id and learns ``p(p(u))`` from its parent's message (``parent[parent[u]]``);
+* ``active``, ``is_leader`` – which robots take part, which are roots.
+
+It returns a :class:`Command`: ``velocity`` (N, 2) in local frames and, for tree
+controllers, ``new_parent`` (the tree ``T(k+1)`` after hand-overs) or ``None``.  The
+engine then rotates to the world frame, applies the speed bound ``S_m`` to every robot
+(R2) and integrates.
+
+References
+----------
+Sec. III-B (local sensing), Remark 1 (coordinate-free), SEMANTICS R2, R7.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar, NamedTuple
+
+import numpy as np
+
+from ..sensing import Sensor
+
+__all__ = ["Observation", "Command", "Problem", "Controller", "saturate"]
+
+
+@dataclass(frozen=True)
+class Problem:
+    """Static facts a controller may use: sizes, leaders and the robot/task parameters."""
+
+    n_robots: int
+    leaders: np.ndarray
+    dt: float
+    max_speed: float
+    sensing_range: float
+    merge_radius: float
+
+
+@dataclass(frozen=True)
+class Observation:
+    k: int
+    sensor: Sensor
+    parent: np.ndarray
+    root: np.ndarray
+    active: np.ndarray
+    is_leader: np.ndarray
+
+
+class Command(NamedTuple):
+    velocity: np.ndarray
+    new_parent: np.ndarray | None = None
+
+
+def saturate(v: np.ndarray, max_speed: float) -> np.ndarray:
+    """Scale each row of ``v`` to norm at most ``max_speed`` (the paper's "Bounding")."""
+    speed = np.sqrt(np.einsum("ij,ij->i", v, v))
+    scale = np.minimum(1.0, max_speed / np.maximum(speed, 1e-300))
+    return v * scale[:, None]
+
+
+class Controller:
+    """Base class: subclasses set ``name`` and implement :meth:`step`.
+
+    ``uses_tree`` tells the engine whether the controller tracks the shortest-path trees
+    (then its ``new_parent`` is the tree of the next step).
+    """
+
+    name: ClassVar[str] = "controller"
+    uses_tree: ClassVar[bool] = False
+
+    def reset(self, problem: Problem, rng: np.random.Generator) -> None:
+        """Called once before step 1; keep ``problem`` and any state you need."""
+        self.problem = problem
+        self.rng = rng
+
+    def step(self, obs: Observation) -> Command:  # pragma: no cover - abstract
+        raise NotImplementedError

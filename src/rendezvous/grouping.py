@@ -1,0 +1,237 @@
+"""Grouping by nearest leader (Sec. IV-B, Eq. 2-3) and one shortest-path tree per group.
+
+Every robot is assigned the leader at the smallest shortest-path distance in ``A(0)``
+(Eq. 2); ties go to the first leader in the given order (R11).  Group ``m`` is the set of
+robots assigned to leader ``D_m`` (Eq. 3), and its tree ``T_m`` is the Dijkstra
+shortest-path tree of the group's induced sub-graph rooted at ``D_m``, edge weight the
+Euclidean distance (R11).
+
+All members of a group lie on shortest paths that stay inside the group (if ``v`` lies on
+a shortest path from ``u`` to ``D_m``, any leader at least as near to ``v`` is at least as
+near to ``u``), so one multi-source Dijkstra on the graph with the inter-group edges
+removed yields every group's tree at once.
+
+Trees are ``parent`` int arrays with ``-1`` for roots; groups are ``root`` int arrays
+holding the leader's robot index.
+
+References
+----------
+Sec. IV-B, Eq. (2)-(3); SEMANTICS R11 (trees), R12 (regeneration), R18 (orphans).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse import csgraph
+
+from .errors import DisconnectedGraphError, ScenarioError
+
+__all__ = [
+    "Forest",
+    "nearest_leader",
+    "group_graph",
+    "shortest_path_forest",
+    "build_forest",
+    "regenerate_forest",
+    "children_lists",
+]
+
+
+@dataclass(frozen=True)
+class Forest:
+    """One shortest-path tree per group.
+
+    Attributes
+    ----------
+    leaders : (M,) int array
+        ``D``, the leader (root) of each group, in the given order.
+    root : (N,) int array
+        ``R(u)``: the leader robot of each robot; ``-1`` for an orphan (R18).
+    parent : (N,) int array
+        ``p(u)`` in the group's tree; ``-1`` for leaders and orphans.
+    distance : (N,) float array
+        Tree distance ``d_{T_m}(u, D_m)`` (equal to the graph distance, Eq. 2); ``inf``
+        for orphans.
+    """
+
+    leaders: np.ndarray
+    root: np.ndarray
+    parent: np.ndarray
+    distance: np.ndarray
+
+    @property
+    def n_robots(self) -> int:
+        return int(self.root.shape[0])
+
+    @property
+    def orphans(self) -> np.ndarray:
+        """Robots with no reachable leader (R18)."""
+        return np.flatnonzero(self.root < 0)
+
+    def group_sizes(self) -> np.ndarray:
+        """``|V_m|`` per leader, counting the leader (R21)."""
+        return np.array([(self.root == d).sum() for d in self.leaders], dtype=int)
+
+    def members(self, leader: int) -> np.ndarray:
+        return np.flatnonzero(self.root == leader)
+
+    def depth(self) -> np.ndarray:
+        """Hops from each robot to its root (``-1`` for orphans)."""
+        hops = np.zeros(self.n_robots, dtype=int)
+        anc = self.parent.copy()
+        while (anc >= 0).any():
+            live = anc >= 0
+            hops += live
+            anc = np.where(live, self.parent[np.maximum(anc, 0)], -1)
+        return np.where(self.root >= 0, hops, -1)
+
+
+def nearest_leader(graph: sp.spmatrix, leaders, active: np.ndarray | None = None):
+    """Eq. (2): each robot's nearest leader by shortest-path distance.
+
+    Parameters
+    ----------
+    graph : (N, N) sparse matrix
+    leaders : sequence of int
+        ``D`` in order; ties go to the earlier leader (R11).
+    active : (N,) bool array, optional
+        Only these robots (and edges between them) are used.
+
+    Returns
+    -------
+    root : (N,) int array
+        Leader robot of each robot, ``-1`` where no leader is reachable.
+    distance : (N,) float array
+        ``d_A(u, R(u))``, ``inf`` where unreachable.
+
+    Examples
+    --------
+    >>> from rendezvous.graph import disk_graph
+    >>> g = disk_graph(np.array([[0.0, 0], [0.5, 0], [1.0, 0], [1.5, 0]]), 0.6)
+    >>> nearest_leader(g, [0, 3])[0].tolist()
+    [0, 0, 3, 3]
+    """
+    leaders = np.asarray(leaders, dtype=np.intp).reshape(-1)
+    g = _restrict(graph, active)
+    dist = csgraph.dijkstra(g, directed=False, indices=leaders)
+    dist = np.atleast_2d(dist)
+    k = np.argmin(dist, axis=0)  # first minimum -> earliest leader
+    d = dist[k, np.arange(dist.shape[1])]
+    root = np.where(np.isfinite(d), leaders[k], -1)
+    if active is not None:
+        root = np.where(active, root, -1)
+        d = np.where(active, d, np.inf)
+    return root.astype(np.intp), d
+
+
+def _restrict(graph: sp.spmatrix, active: np.ndarray | None) -> sp.csr_matrix:
+    g = sp.csr_matrix(graph)
+    if active is None:
+        return g
+    active = np.asarray(active, dtype=bool)
+    coo = g.tocoo()
+    keep = active[coo.row] & active[coo.col]
+    return sp.csr_matrix((coo.data[keep], (coo.row[keep], coo.col[keep])), shape=g.shape)
+
+
+def group_graph(graph: sp.spmatrix, root: np.ndarray) -> sp.csr_matrix:
+    """The union of the groups' induced sub-graphs ``A_m`` (edges inside a group only)."""
+    coo = sp.coo_matrix(graph)
+    root = np.asarray(root)
+    keep = (root[coo.row] == root[coo.col]) & (root[coo.row] >= 0)
+    return sp.csr_matrix((coo.data[keep], (coo.row[keep], coo.col[keep])), shape=graph.shape)
+
+
+def shortest_path_forest(graph: sp.spmatrix, leaders, root: np.ndarray) -> Forest:
+    """Dijkstra shortest-path tree of every group's induced sub-graph (R11).
+
+    Robots of a group that its leader cannot reach inside the group become orphans
+    (``root = parent = -1``).
+    """
+    leaders = np.asarray(leaders, dtype=np.intp).reshape(-1)
+    n = graph.shape[0]
+    gg = group_graph(graph, root)
+    dist, pred, _src = csgraph.dijkstra(
+        gg, directed=False, indices=leaders, min_only=True, return_predecessors=True
+    )
+    parent = np.where(pred < 0, -1, pred).astype(np.intp)
+    root = np.asarray(root, dtype=np.intp).copy()
+    reached = np.isfinite(dist)
+    root[~reached] = -1
+    parent[~reached] = -1
+    parent[leaders] = -1
+    dist = np.where(reached, dist, np.inf)
+    if n:
+        root[leaders] = leaders
+    return Forest(leaders=leaders, root=root, parent=parent, distance=dist)
+
+
+def build_forest(graph: sp.spmatrix, leaders, *, require_connected: bool = True) -> Forest:
+    """Groups (Eq. 2-3) and trees (R11) from the initial graph ``A(0)``.
+
+    Raises
+    ------
+    DisconnectedGraphError
+        When ``require_connected`` and some robot cannot reach any leader.
+    ScenarioError
+        For a leader index out of range or repeated.
+    """
+    n = graph.shape[0]
+    leaders = np.asarray(leaders, dtype=np.intp).reshape(-1)
+    check_leaders(leaders, n)
+    root, _ = nearest_leader(graph, leaders)
+    if require_connected and (root < 0).any():
+        lost = np.flatnonzero(root < 0)
+        raise DisconnectedGraphError(
+            f"{lost.size} robot(s) cannot reach any leader in the initial sensing graph "
+            f"(first: robot {int(lost[0])}); the paper assumes A(0) connected"
+        )
+    return shortest_path_forest(graph, leaders, root)
+
+
+def check_leaders(leaders: np.ndarray, n: int) -> None:
+    if leaders.size == 0:
+        raise ScenarioError("at least one leader is needed")
+    bad = leaders[(leaders < 0) | (leaders >= n)]
+    if bad.size:
+        raise ScenarioError(
+            f"leader {int(bad[0])} does not exist: robots are numbered 0..{n - 1}"
+        )
+    if np.unique(leaders).size != leaders.size:
+        raise ScenarioError(f"leaders are repeated: {leaders.tolist()}")
+
+
+def regenerate_forest(
+    graph: sp.spmatrix, leaders, root: np.ndarray, active: np.ndarray
+) -> Forest:
+    """Regenerate the trees after a topology change (R12, R18).
+
+    Each group's tree is rebuilt from the current graph restricted to the group's active
+    robots.  Robots their leader can no longer reach inside the group are re-grouped by
+    Eq. (2) on the current graph of active robots; those that still reach no leader are
+    orphans.  Inactive robots get ``root = parent = -1``.
+    """
+    active = np.asarray(active, dtype=bool)
+    leaders = np.asarray(leaders, dtype=np.intp).reshape(-1)
+    g = _restrict(graph, active)
+    root = np.where(active, np.asarray(root, dtype=np.intp), -1)
+    first = shortest_path_forest(g, leaders, root)
+    cut = active & (first.root < 0)
+    if not cut.any():
+        return first
+    new_root, _ = nearest_leader(g, leaders, active)
+    root = np.where(cut, new_root, first.root)
+    return shortest_path_forest(g, leaders, root)
+
+
+def children_lists(parent: np.ndarray) -> list[np.ndarray]:
+    """``c(u)`` for every robot (for inspection and plotting, not for the engine)."""
+    n = parent.shape[0]
+    kids = np.flatnonzero(parent >= 0)
+    order = np.argsort(parent[kids], kind="stable")
+    kids = kids[order]
+    bounds = np.searchsorted(parent[kids], np.arange(n + 1))
+    return [kids[bounds[i] : bounds[i + 1]] for i in range(n)]

@@ -1,0 +1,148 @@
+"""The paper's metrics (Eq. 13-15) and the per-step figures of Theorems 2 and 3 (R13).
+
+All functions are pure and vectorized over robots and, where they take a trajectory, over
+time.
+
+References
+----------
+Sec. V-B, Eq. (13) ``L``, Eq. (14) ``D_sum``, Eq. (15) ``k_stop``; Theorem 2 and 3;
+SEMANTICS R4-R6, R13.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.sparse import csgraph
+import scipy.sparse as sp
+
+from .graph import disk_edges
+
+__all__ = [
+    "lyapunov",
+    "d_sum",
+    "stop_step",
+    "path_lengths",
+    "group_connectivity",
+    "theorem3_ratio",
+]
+
+
+def lyapunov(positions: np.ndarray, root: np.ndarray, counted: np.ndarray) -> np.ndarray:
+    """Eq. (13): ``L = sum_{u in U} ||q_u - q_R(u)||`` for positions ``(..., N, 2)``."""
+    q = np.asarray(positions, dtype=float)
+    idx = np.flatnonzero(counted)
+    d = q[..., idx, :] - q[..., root[idx], :]
+    return np.sqrt((d**2).sum(-1)).sum(-1)
+
+
+def path_lengths(trajectory: np.ndarray) -> np.ndarray:
+    """Each robot's travelled distance ``sum_k ||q(k) - q(k-1)||`` over a trajectory."""
+    steps = np.diff(np.asarray(trajectory, dtype=float), axis=0)
+    return np.sqrt((steps**2).sum(-1)).sum(0)
+
+
+def d_sum(path_length: np.ndarray, counted: np.ndarray) -> float:
+    """Eq. (14) (R5): total distance travelled by the counted non-leaders."""
+    return float(np.asarray(path_length)[np.asarray(counted, dtype=bool)].sum())
+
+
+def stop_step(trajectory: np.ndarray, root: np.ndarray, counted: np.ndarray, eps: float):
+    """Eq. (15) (R4): first ``k >= 1`` with every counted robot within ``eps`` of its leader.
+
+    Returns ``None`` when the trajectory never meets the condition.
+    """
+    q = np.asarray(trajectory, dtype=float)
+    idx = np.flatnonzero(counted)
+    d = np.sqrt(((q[:, idx, :] - q[:, root[idx], :]) ** 2).sum(-1))
+    ok = np.flatnonzero((d <= eps).all(axis=1)[1:])
+    return int(ok[0]) + 1 if ok.size else None
+
+
+def theorem3_ratio(path_length: np.ndarray, tree_distance: np.ndarray, counted) -> float:
+    """Largest ``path length / initial tree distance`` over counted robots (Theorem 3).
+
+    Theorem 3 bounds it by 1.  Robots already at their leader (distance 0) are skipped.
+    """
+    pl = np.asarray(path_length)[counted]
+    td = np.asarray(tree_distance)[counted]
+    ok = td > 0
+    return float((pl[ok] / td[ok]).max()) if ok.any() else 0.0
+
+
+def group_connectivity(
+    trajectory: np.ndarray,
+    root: np.ndarray,
+    leaders: np.ndarray,
+    sensing_range: float,
+    obstacles=None,
+    dense_limit: int = 400,
+) -> np.ndarray:
+    """Whether each group's induced sensing graph is connected, at every step (R13).
+
+    Parameters
+    ----------
+    trajectory : (K+1, N, 2) float array
+    root : (N,) int array
+        Group (leader) of each robot; robots with ``root < 0`` are ignored.
+    leaders : (M,) int array
+    sensing_range : float
+    dense_limit : int
+        Up to this many robots the check is batched over time with dense adjacency
+        (boolean matrix products); above it, one sparse disk graph per step.
+
+    Returns
+    -------
+    (K+1, M) bool array
+    """
+    traj = np.asarray(trajectory, dtype=float)
+    root = np.asarray(root)
+    leaders = np.asarray(leaders)
+    t_count, n, _ = traj.shape
+    if n <= dense_limit and obstacles is None:
+        return _connectivity_dense(traj, root, leaders, sensing_range)
+    out = np.empty((t_count, leaders.size), dtype=bool)
+    for t in range(t_count):  # loop over time, not robots
+        out[t] = _connectivity_sparse(traj[t], root, leaders, sensing_range, obstacles)
+    return out
+
+
+def _connectivity_dense(traj, root, leaders, r):
+    t_count, n, _ = traj.shape
+    same = (root[:, None] == root[None, :]) & (root[:, None] >= 0)
+    member = root[None, :] == leaders[:, None]  # (M, N)
+    out = np.empty((t_count, leaders.size), dtype=bool)
+    chunk = max(1, int(4_000_000 // max(n * n, 1)))
+    seed = np.zeros(n, dtype=np.float32)
+    seed[leaders] = 1.0
+    for s in range(0, t_count, chunk):
+        q = traj[s : s + chunk]
+        dx = q[:, :, None, 0] - q[:, None, :, 0]
+        dy = q[:, :, None, 1] - q[:, None, :, 1]
+        adj = ((dx * dx + dy * dy) <= r * r) & same
+        a = adj.astype(np.float32)
+        reach = np.broadcast_to(seed, (q.shape[0], n)).copy()
+        while True:
+            nxt = np.minimum(1.0, reach + np.einsum("tij,tj->ti", a, reach))
+            if np.array_equal(nxt, reach):
+                break
+            reach = nxt
+        hit = reach > 0.5  # (T, N)
+        # a group is connected when every member is reached (from its own leader only,
+        # since edges never cross groups)
+        missed = (~hit).astype(np.int32) @ member.T.astype(np.int32)  # (T, M)
+        out[s : s + chunk] = missed == 0
+    return out
+
+
+def _connectivity_sparse(q, root, leaders, r, obstacles):
+    n = q.shape[0]
+    e = disk_edges(q, r, obstacles)
+    keep = (root[e[:, 0]] == root[e[:, 1]]) & (root[e[:, 0]] >= 0)
+    e = e[keep]
+    g = sp.csr_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n))
+    _, labels = csgraph.connected_components(g, directed=False)
+    valid = root >= 0
+    bad = valid & (labels != labels[np.where(valid, root, 0)])
+    bad_per_root = np.zeros(n, dtype=bool)
+    bad_per_root[root[bad]] = True
+    return ~bad_per_root[leaders]
