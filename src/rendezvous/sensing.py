@@ -120,6 +120,17 @@ class Sensor:
                 rel[far] = np.nan
         return rel
 
+    def mutual(self, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Both ends of each link sense each other: ``(b in a's frame, a in b's frame)``.
+
+        With exact sensing and aligned frames the two views are ``r`` and ``-r``, computed
+        once; otherwise each is measured from its own end.
+        """
+        if self.frames is None and not self.strict_range:
+            r = self._q[b] - self._q[a]
+            return r, -r
+        return self.relative(a, b), self.relative(b, a)
+
     def neighbors(self, obstacles=None):
         """Every robot's neighbours within ``S_R``: ``(observer, target, rel)``.
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 import importlib
 
 from ..errors import ScenarioError, did_you_mean
-from .base import Command, Controller, Observation, Problem, saturate
+from .base import Command, Controller, Observation, Problem, row_norm, saturate
 from .hierarchical import Hierarchical
 
 REGISTRY: dict[str, type[Controller]] = {"hierarchical": Hierarchical}
@@ -20,6 +20,7 @@ __all__ = [
     "Observation",
     "Problem",
     "saturate",
+    "row_norm",
     "Hierarchical",
     "REGISTRY",
     "get_controller_class",

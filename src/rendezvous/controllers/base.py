@@ -31,7 +31,7 @@ import numpy as np
 
 from ..sensing import Sensor
 
-__all__ = ["Observation", "Command", "Problem", "Controller", "saturate"]
+__all__ = ["Observation", "Command", "Problem", "Controller", "saturate", "row_norm"]
 
 
 @dataclass(frozen=True)
@@ -46,8 +46,9 @@ class Problem:
     merge_radius: float
 
 
-@dataclass(frozen=True)
-class Observation:
+class Observation(NamedTuple):
+    """What the robots know at the start of step ``k`` (read-only by convention)."""
+
     k: int
     sensor: Sensor
     parent: np.ndarray
@@ -61,11 +62,21 @@ class Command(NamedTuple):
     new_parent: np.ndarray | None = None
 
 
-def saturate(v: np.ndarray, max_speed: float) -> np.ndarray:
-    """Scale each row of ``v`` to norm at most ``max_speed`` (the paper's "Bounding")."""
-    speed = np.sqrt(np.einsum("ij,ij->i", v, v))
+def row_norm(v: np.ndarray) -> np.ndarray:
+    """Euclidean norm of each row of an ``(E, 2)`` array (fast for small and large E)."""
+    x = v[:, 0]
+    y = v[:, 1]
+    return np.sqrt(x * x + y * y)
+
+
+def saturate(v: np.ndarray, max_speed: float) -> tuple[np.ndarray, np.ndarray]:
+    """Scale each row of ``v`` to norm at most ``max_speed`` (the paper's "Bounding").
+
+    Returns the bounded velocities and their speeds.
+    """
+    speed = row_norm(v)
     scale = np.minimum(1.0, max_speed / np.maximum(speed, 1e-300))
-    return v * scale[:, None]
+    return v * scale[:, None], speed * scale
 
 
 class Controller:

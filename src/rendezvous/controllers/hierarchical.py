@@ -4,16 +4,18 @@ Every non-root robot tracks its parent in its group's shortest-path tree.  A rob
 children waits (is *blocked*) while any child is farther than ``SSR``.  A robot that is
 not blocked moves toward its parent (Eq. 4) and, once within ``eps`` of it, hands over to
 its grandparent: ``p(u) <- p(p(u))``.  Roots stand still (R10); a herding root moves
-toward its goal only while all its children are within ``SSR`` (R14).
+toward its goal only while all its children are within ``SSR`` (R14).  The speed bound
+``S_m`` (the "Bounding" line) is applied by the engine to every robot (R2).
 
 Vectorized over robots; robot ``u`` reads only its own sensor (its parent's position in
-its own frame) and its parent's view of each of its children, plus the parent ids it
-holds as messages.
+its own frame), its parent's view of each of its children, and the parent ids it holds
+as messages (``p(p(u))`` comes from its parent).
 
 References
 ----------
-Algorithm 2 and Eq. (4); SEMANTICS R3 (gain), R7 (synchronous update), R8 (blocking,
-``>``), R9 (re-parenting, strict ``<``, never to a root's parent), R10 (roots), R13.
+Algorithm 2 and Eq. (4); SEMANTICS R2 (speed bound), R3 (gain), R7 (synchronous
+update), R8 (blocking, ``>``), R9 (re-parenting, strict ``<``, never past a root), R10
+(roots), R13.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from .base import Command, Controller, Observation, saturate
+from .base import Command, Controller, Observation, row_norm
 
 __all__ = ["Hierarchical"]
 
@@ -37,9 +39,9 @@ class Hierarchical(Controller):
     gain : float
         Eq. (4) gain in 1/s (R3: 1).
     mode : {"proportional", "constant_speed"}
-        ``proportional`` (R3 default): ``v = sat(gain (q_p - q_u))``.
-        ``constant_speed``: ``v = S_m`` along the bearing to the parent, shortened so a
-        step never overshoots the parent.
+        ``proportional`` (R3 default): ``v = gain (q_p - q_u)``, bounded to ``S_m`` by the
+        engine.  ``constant_speed``: ``v = S_m`` along the bearing to the parent,
+        shortened so that a step never overshoots the parent.
     """
 
     name: ClassVar[str] = "hierarchical"
@@ -47,40 +49,51 @@ class Hierarchical(Controller):
 
     def __init__(self, safe_range: float, gain: float = 1.0, mode: str = "proportional"):
         if mode not in ("proportional", "constant_speed"):
-            raise ValueError(f"unknown mode {mode!r}")
+            raise ValueError(f"unknown mode {mode!r}: use 'proportional' or 'constant_speed'")
+        if not safe_range > 0:
+            raise ValueError(f"safe_range must be positive, got {safe_range}")
+        if not gain > 0:
+            raise ValueError(f"gain must be positive, got {gain}")
         self.safe_range = float(safe_range)
         self.gain = float(gain)
         self.mode = mode
+        self._tree = None
+
+    def _links(self, parent: np.ndarray):
+        # The tree changes only at hand-overs and regenerations, when the engine hands
+        # over a new parent array; cache the link arrays per array object.  A robot
+        # without a parent (a root) is linked to itself, so it senses a zero vector.
+        if self._tree is None or self._tree[0] is not parent:
+            me = np.arange(parent.shape[0])
+            has = parent >= 0
+            ps = np.where(has, parent, me)
+            self._tree = (parent, me, ps, has, np.where(has, parent[ps], -1) >= 0)
+        return self._tree[1:]
 
     def step(self, obs: Observation) -> Command:
         p = self.problem
         parent = obs.parent
-        n = parent.shape[0]
-        kids = np.flatnonzero(parent >= 0)
-        par = parent[kids]
-        # u's own view of its parent, in u's frame
-        rel = obs.sensor.relative(kids, par)
-        dist = np.sqrt(np.einsum("ij,ij->i", rel, rel))
-        # the parent's view of each child decides blocking (R8: strictly farther than SSR)
-        child_rel = obs.sensor.relative(par, kids)
-        far = np.einsum("ij,ij->i", child_rel, child_rel) > self.safe_range**2
-        blocked = np.zeros(n, dtype=bool)
-        blocked[par[far]] = True
-        # a NaN (unobservable) parent under strict sensing: stand still
-        go = ~blocked[kids] & np.isfinite(dist)
+        me, ps, has, has_grand = self._links(parent)
+        # each robot's view of its parent and the parent's view of the robot
+        rel, child_view = obs.sensor.mutual(me, ps)
+        dist = row_norm(rel)
+        far = row_norm(child_view) > self.safe_range  # R8: strictly farther than SSR
+        blocked = np.zeros(parent.shape[0], dtype=bool)
+        blocked[ps[far]] = True
+        go = has & ~blocked
+        if obs.sensor.strict_range:
+            go &= np.isfinite(dist)  # an unobservable parent: stand still
+            rel = np.where(go[:, None], rel, 0.0)
         if self.mode == "proportional":
-            v_k = saturate(self.gain * rel, p.max_speed)
+            factor = go * self.gain
         else:
             speed = np.minimum(p.max_speed, dist / p.dt)
-            v_k = rel * (speed / np.maximum(dist, 1e-300))[:, None]
-        v_k[~go] = 0.0
-        v = np.zeros((n, 2))
-        v[kids] = v_k
-        # R9: hand over within eps, unless the parent is a root (T(k) read, R7)
-        grand = parent[par]
-        hand = go & (dist < p.merge_radius) & (grand >= 0)
+            factor = go * (speed / np.maximum(dist, 1e-300))
+        v = rel * factor[:, None]
+        # R9: hand over within eps, unless the parent is a root (T(k) is read, R7)
+        hand = go & has_grand & (dist < p.merge_radius)
         new_parent = None
         if hand.any():
             new_parent = parent.copy()
-            new_parent[kids[hand]] = grand[hand]
+            new_parent[hand] = parent[ps[hand]]
         return Command(v, new_parent)

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..controllers.base import Command, Controller, Observation, Problem, saturate
+from ..controllers.base import Controller, Observation, Problem, saturate
 from ..dynamics import SingleIntegrator
 from ..grouping import Forest
 from ..sensing import Frames, Sensor
@@ -135,56 +135,94 @@ class Simulation:
         self._counted = self.active & ~self.is_leader & (self.root >= 0)
         self._counted_idx = np.flatnonzero(self._counted)
         self._counted_root = self.root[self._counted_idx]
+        self._any_inactive = not self.active.all()
 
     def _measure(self, k: int) -> float:
         q = self.q
-        idx = self._counted_idx
-        d = q[idx] - q[self._counted_root]
-        dl = np.sqrt(np.einsum("ij,ij->i", d, d))
-        lyap = float(dl.sum())
-        self.lyapunov[k] = lyap
-        dmax = float(dl.max()) if dl.size else 0.0
+        d = q[self._counted_idx] - q[self._counted_root]
+        x = d[:, 0]
+        y = d[:, 1]
+        dl = np.sqrt(x * x + y * y)
+        self.lyapunov[k] = dl.sum()
+        dmax = dl.max() if dl.size else 0.0
         self.max_distance_to_leader[k] = dmax
-        kids = np.flatnonzero(self.parent >= 0)
-        if kids.size:
-            e = q[kids] - q[self.parent[kids]]
-            self.max_parent_distance[k] = float(np.sqrt(np.einsum("ij,ij->i", e, e).max()))
-        else:
-            self.max_parent_distance[k] = 0.0
+        if self.trajectory is None:
+            # no trajectory to compute it from afterwards: measure it now (R13)
+            self.max_parent_distance[k] = self._parent_distance(q, self.parent)
         return dmax
 
+    @staticmethod
+    def _parent_distance(q: np.ndarray, parent: np.ndarray) -> float:
+        kids = np.flatnonzero(parent >= 0)
+        if not kids.size:
+            return 0.0
+        e = q[kids] - q[parent[kids]]
+        return float(np.sqrt((e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1]).max()))
+
     # ------------------------------------------------------------------------ step --
-    def step(self) -> StepInfo:
-        """Advance one step ``k -> k + 1`` (Gymnasium-style terminated / truncated)."""
-        if self.terminated or self.truncated:
-            raise RuntimeError("the run has ended; call reset()")
+    def _advance(self) -> None:
         k = self.k + 1
-        self.sensor.update(self.q)
-        obs = Observation(k, self.sensor, self.parent, self.root, self.active, self.is_leader)
-        cmd: Command = self.controller.step(obs)
-        v = saturate(self.sensor.to_world(cmd.velocity), self.max_speed)  # R2
-        v[~self.active] = 0.0
+        sensor = self.sensor
+        sensor.update(self.q)
+        cmd = self.controller.step(
+            Observation(k, sensor, self.parent, self.root, self.active, self.is_leader)
+        )
+        v, speed = saturate(sensor.to_world(cmd.velocity), self.max_speed)  # R2
+        if self._any_inactive:
+            v[~self.active] = 0.0
+            speed = np.where(self.active, speed, 0.0)
         q_next = self.dynamics.step(self.q, v, self.dt, self._q_next)
         self._q_next = self.q
         self.q = q_next
-        self.path_length += self.dt * np.sqrt(np.einsum("ij,ij->i", v, v))
-        if cmd.new_parent is not None:
-            changed = np.flatnonzero(cmd.new_parent != self.parent)
+        self.path_length += self.dt * speed
+        new_parent = cmd.new_parent
+        if new_parent is not None:
+            changed = np.flatnonzero(new_parent != self.parent)
             if changed.size:
                 self.handovers.append(
-                    (k, changed, self.parent[changed].copy(), cmd.new_parent[changed].copy())
+                    (k, changed, self.parent[changed], new_parent[changed].astype(np.intp))
                 )
-                self.parent = np.array(cmd.new_parent, dtype=np.intp, copy=True)
+                self.parent = np.array(new_parent, dtype=np.intp, copy=True)
         self.k = k
         if self.trajectory is not None:
-            self.trajectory[k] = self.q
-        dmax = self._measure(k)
-        if dmax <= self.merge_radius:  # Eq. 15 / R4
+            self.trajectory[k] = q_next
+        if self._measure(k) <= self.merge_radius:  # Eq. 15 / R4
             self.terminated = True
             self.k_stop = k
         elif k >= self.k_max:
             self.truncated = True
-        return StepInfo(k, self.terminated, self.truncated, float(self.lyapunov[k]))
+
+    def step(self) -> StepInfo:
+        """Advance one step ``k -> k + 1`` (Gymnasium-style terminated / truncated)."""
+        if self.terminated or self.truncated:
+            raise RuntimeError("the run has ended; call reset()")
+        self._advance()
+        return StepInfo(self.k, self.terminated, self.truncated, float(self.lyapunov[self.k]))
+
+    def parent_history(self) -> np.ndarray:
+        """``(K+1, N)`` tree in force after each step, rebuilt from the hand-over log."""
+        n = self.q0.shape[0]
+        hist = np.empty((self.k + 1, n), dtype=np.intp)
+        hist[0] = self.forest.parent
+        events = {k: (r, new) for k, r, _, new in self.handovers}
+        for k in range(1, self.k + 1):  # a loop over time, outside the simulation step
+            hist[k] = hist[k - 1]
+            if k in events:
+                r, new = events[k]
+                hist[k, r] = new
+        return hist
+
+    def _finish(self) -> None:
+        """Per-step figures computed from the trajectory, batched over time (R13)."""
+        if self.trajectory is None:
+            return
+        traj = self.trajectory[: self.k + 1]
+        hist = self.parent_history()
+        has = hist >= 0
+        par = np.where(has, hist, np.arange(hist.shape[1])[None, :])
+        e = traj - np.take_along_axis(traj, par[:, :, None], axis=1)
+        dist = np.sqrt(e[..., 0] ** 2 + e[..., 1] ** 2)
+        self.max_parent_distance[: self.k + 1] = dist.max(axis=1) if dist.size else 0.0
 
     def run(self, progress=None, progress_every: int = 200, config=None, seed=None):
         """Run to the stop condition or ``k_max`` and return a :class:`RunResult`.
@@ -195,11 +233,12 @@ class Simulation:
         from ..results import RunResult
 
         t0 = time.perf_counter()
-        step = self.step
+        advance = self._advance
         while not (self.terminated or self.truncated):
-            step()
+            advance()
             if progress is not None and self.k % progress_every == 0:
                 progress(self.k, self.k_max)
+        self._finish()
         wall = time.perf_counter() - t0
         if progress is not None:
             progress(self.k, self.k_max)

@@ -1,0 +1,166 @@
+"""The command line: a thin layer that parses arguments and calls the library.
+
+Every user mistake is a :class:`~rendezvous.errors.RendezvousError`; it is printed as one
+line ``error: ...`` on standard error with exit status 2, never as a traceback.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Optional
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from . import __version__
+from .errors import RendezvousError
+
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    help="Multi-point rendezvous in multi-robot systems (hierarchical tracking, Algorithm 2).",
+    pretty_exceptions_enable=False,
+)
+err = Console(stderr=True)
+out = Console()
+
+
+@contextlib.contextmanager
+def user_errors():
+    try:
+        yield
+    except RendezvousError as exc:
+        err.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
+        raise typer.Exit(2) from None
+
+
+class DelayedProgress:
+    """A progress bar that appears only once a run has taken longer than ``delay`` s."""
+
+    def __init__(self, label: str, delay: float = 1.0, enabled: bool = True):
+        self.label, self.delay, self.enabled = label, delay, enabled
+        self.t0 = time.perf_counter()
+        self.bar = None
+        self.task = None
+
+    def __call__(self, k: int, total: int) -> None:
+        if not self.enabled:
+            return
+        if self.bar is None:
+            if time.perf_counter() - self.t0 < self.delay:
+                return
+            from rich.progress import BarColumn, Progress, TimeElapsedColumn, TextColumn
+
+            self.bar = Progress(
+                TextColumn("{task.description}"), BarColumn(),
+                TextColumn("step {task.completed}/{task.total}"), TimeElapsedColumn(),
+                console=err, transient=True,
+            )
+            self.bar.start()
+            self.task = self.bar.add_task(self.label, total=total)
+        self.bar.update(self.task, completed=k)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.stop()
+
+
+def _version(value: bool):
+    if value:
+        out.print(f"rendezvous {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _main(
+    version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+                                 help="Print the version and exit."),
+):
+    """Multi-point rendezvous: run the paper's scenarios and your own."""
+
+
+def _summary_table(result) -> Table:
+    d = result.to_dict()
+    t = Table(title=f"{result.config.get('name', 'run')}  (seed {result.seed})", show_header=False)
+    t.add_column("metric", style="bold")
+    t.add_column("value")
+    t.add_row("robots N / leaders M", f"{d['n_robots']} / {len(d['leaders'])}")
+    t.add_row("leaders", ", ".join(map(str, d["leaders"])))
+    t.add_row("group sizes", ", ".join(map(str, d["group_sizes"])))
+    t.add_row("converged (Eq. 15)", "yes" if d["converged"] else f"no (truncated at {d['steps']})")
+    t.add_row("k_stop", str(d["k_stop"]))
+    t.add_row("D_sum (Eq. 14)", f"{d['d_sum']:.3f} m")
+    t.add_row("final max distance to leader", f"{d['final_max_distance_to_leader']:.4f} m")
+    gc = d["group_graph_connected_every_step"]
+    t.add_row("group graphs connected every step", "n/a" if gc is None else ("yes" if gc else
+              f"no ({100 * d['group_graph_connected_fraction']:.1f} % of steps)"))
+    t.add_row("max robot-to-parent distance", f"{d['max_parent_distance']:.3f} m "
+              f"({d['max_parent_distance_over_sensing_range']:.2f} S_R)")
+    t.add_row("max path / tree distance (Thm 3)", f"{d['max_path_over_tree_distance']:.4f}")
+    t.add_row("hand-overs", str(d["handovers"]))
+    return t
+
+
+@app.command()
+def run(
+    scenario: str = typer.Argument(..., help="Scenario YAML file or preset name (see `rendezvous presets`)."),
+    seed: Optional[int] = typer.Option(None, "--seed", "-s", help="Override the scenario's seed."),
+    out_dir: Optional[Path] = typer.Option(None, "--out", "-o", help="Write config, metrics, trajectory and figures here."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
+    no_progress: bool = typer.Option(False, "--no-progress", help="Never show a progress bar."),
+):
+    """Run one scenario and print its summary."""
+    from .api import run as run_api
+
+    with user_errors():
+        progress = DelayedProgress(f"{scenario}", enabled=not no_progress)
+        try:
+            result = run_api(scenario, seed=seed, progress=progress)
+        finally:
+            progress.close()
+        if out_dir is not None:
+            result.save(out_dir, figures=result.config.get("output", {}).get("figures", True))
+        if as_json:
+            sys.stdout.write(json.dumps(result.to_dict()) + "\n")
+        else:
+            out.print(_summary_table(result))
+            out.print(f"{result.steps} steps in {result.wall_time:.3f} s "
+                      f"({result.steps / max(result.wall_time, 1e-9):,.0f} steps/s)")
+            if out_dir is not None:
+                out.print(f"results written to {out_dir}/")
+
+
+@app.command()
+def presets():
+    """List the built-in scenario presets."""
+    from .scenarios import list_presets
+
+    t = Table("preset", "description")
+    for name, desc in list_presets().items():
+        t.add_row(name, desc)
+    out.print(t)
+
+
+@app.command()
+def show(scenario: str = typer.Argument(..., help="Scenario YAML file or preset name.")):
+    """Print a scenario with every default filled in (validates it)."""
+    import yaml
+
+    from .scenarios import load_scenario
+
+    with user_errors():
+        s = load_scenario(scenario)
+        sys.stdout.write(yaml.safe_dump(s.resolved(), sort_keys=False))
+
+
+def main() -> None:  # console-script entry point
+    app()
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()
