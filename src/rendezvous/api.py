@@ -16,7 +16,6 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from . import __version__
 from .controllers import get_controller_class
 from .controllers.base import Controller
 from .deployment import jittered_grid, load_positions, random_connected, validate_positions
@@ -78,12 +77,10 @@ class Setup:
         )
 
     def resolved_config(self) -> dict:
+        """The scenario with every default filled in and the seed used: loading it again
+        reproduces the run bit for bit (the version is kept beside it, in ``run.json``)."""
         cfg = self.scenario.resolved()
         cfg["seed"] = self.seed
-        cfg["resolved"] = {
-            "leaders": self.forest.leaders.tolist(),
-            "version": __version__,
-        }
         return cfg
 
 

@@ -1,0 +1,765 @@
+"""Leader selection: Eq. (9)-(12) and Algorithm 3 of Sec. IV-D.
+
+The leaders ``D`` (rendezvous points) are chosen among a candidate pool ``V_pl`` so that the
+largest shortest-path distance from any robot to its nearest leader, Eq. (9), is smallest,
+subject to the group-size bounds of Eq. (10) and the distance bound of Eq. (11).  Robots are
+grouped by nearest leader, Eq. (2)-(3) (SEMANTICS R23), ties to the first leader in the
+given order (R11); ``|V_m|`` counts the leader (R21); among tied optima the first subset in
+lexicographic order of combinations wins, as the paper's strict ``<`` does, and the number
+of tied subsets is reported (R22).
+
+Two methods compute the same answer:
+
+``brute_force``
+    The paper's Algorithm 3: every ``M``-subset of the pool, evaluated in vectorized chunks.
+``exact``
+    A branch-and-bound search on the Eq. (9) cost read as a vertex ``M``-center cost on the
+    graph metric.  For a radius ``r`` a subset has cost ``<= r`` iff every robot lies within
+    ``r`` of one of its leaders; the search branches on the uncovered robot with the fewest
+    candidates able to cover it, excludes earlier siblings so that every subset is reached
+    at most once, prunes with a packing bound and with the lower group-size bound (group
+    sizes only shrink as leaders are added), and finishes the last two levels with one
+    matrix product.  The smallest feasible radius is found by binary search over the
+    distinct table values, and all feasible subsets at that radius are enumerated to take
+    the lexicographically first and count ties.
+
+Distances are read as ``table[leader, robot]`` (row = source robot, as the paper's ``T_b``);
+for the symmetric table of an undirected graph the orientation does not matter.
+
+References
+----------
+Sec. IV-B, Eq. (2)-(3) and Sec. IV-D, Eq. (9)-(12), Algorithm 3 of the paper;
+SEMANTICS R11, R21, R22, R23.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import numbers
+import time
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse import csgraph
+
+from .errors import (
+    DisconnectedGraphError,
+    InfeasibleLeadersError,
+    ScenarioError,
+    did_you_mean,
+)
+
+__all__ = [
+    "LeaderSelection",
+    "shortest_path_table",
+    "nearest_leader",
+    "leader_cost",
+    "select_leaders",
+]
+
+METHODS = ("auto", "brute_force", "exact")
+AUTO_BRUTE_FORCE_LIMIT = 200_000
+# Upper bound on the elements of one (S, N) work array of the brute force (~32 MB float64).
+_CHUNK_ELEMENTS = 1 << 22
+
+
+# --------------------------------------------------------------------------------------
+# Eq. (2), (9): the table, nearest leader, cost
+# --------------------------------------------------------------------------------------
+
+
+def shortest_path_table(graph) -> np.ndarray:
+    """All-pairs shortest-path distances ``T_b`` of Algorithm 3.
+
+    Parameters
+    ----------
+    graph : (N, N) scipy.sparse matrix
+        The weighted sensing graph ``A(0)`` (edge weight ``||q_i - q_j||``), treated as
+        undirected.
+
+    Returns
+    -------
+    (N, N) float ndarray
+        ``T_b[i, j] = d_A(u_i, u_j)`` by Dijkstra from every source; ``inf`` where no path
+        exists; zero diagonal.
+
+    References
+    ----------
+    Sec. IV-D, Algorithm 3 (line 1) of the paper.
+
+    Examples
+    --------
+    >>> import scipy.sparse as sp
+    >>> g = sp.csr_matrix(np.array([[0, 1.0, 0], [1.0, 0, 2.0], [0, 2.0, 0]]))
+    >>> shortest_path_table(g).tolist()
+    [[0.0, 1.0, 3.0], [1.0, 0.0, 2.0], [3.0, 2.0, 0.0]]
+    """
+    if not sp.issparse(graph):
+        raise ScenarioError(
+            "shortest_path_table needs a scipy.sparse graph, got "
+            f"{type(graph).__name__} (a dense array is read as a table, not a graph)"
+        )
+    return csgraph.dijkstra(sp.csr_matrix(graph), directed=False)
+
+
+def _assign(table: np.ndarray, subsets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Nearest leader for a batch of leader sets.
+
+    ``subsets`` is ``(S, M)`` robot ids; returns ``slot (S, N)`` (column of ``subsets``
+    holding each robot's nearest leader, ties to the lowest column) and ``dist (S, N)``.
+    A loop over the ``M`` leader slots, not over subsets, keeps memory at ``O(S N)``.
+    """
+    s, m = subsets.shape
+    dist = table[subsets[:, 0]]
+    slot = np.zeros(dist.shape, dtype=np.int8 if m < 127 else np.intp)
+    for j in range(1, m):
+        d = table[subsets[:, j]]
+        closer = d < dist  # strict: ties stay with the earlier leader (R11)
+        np.copyto(dist, d, where=closer)
+        slot[closer] = j
+    # A leader is the root of its own group even if another leader is at distance 0.
+    slot[np.arange(s)[:, None], subsets] = np.arange(m, dtype=slot.dtype)
+    return slot, dist
+
+
+def _group_sizes(slot: np.ndarray, m: int) -> np.ndarray:
+    """``(S, M)`` group sizes ``|V_m|`` (leader included, R21) from ``_assign`` slots."""
+    return np.stack([np.count_nonzero(slot == j, axis=1) for j in range(m)], axis=1)
+
+
+def _leader_array(leaders, n: int, what: str = "leaders") -> np.ndarray:
+    arr = np.asarray(list(leaders) if not isinstance(leaders, np.ndarray) else leaders)
+    if arr.ndim != 1:
+        raise ScenarioError(f"{what} must be a 1-D sequence of robot indices")
+    if arr.size and not np.issubdtype(arr.dtype, np.integer):
+        if not np.all(np.equal(np.mod(arr, 1), 0)):
+            raise ScenarioError(f"{what} must be integer robot indices, got {arr.tolist()}")
+    arr = arr.astype(np.intp)
+    bad = arr[(arr < 0) | (arr >= n)]
+    if bad.size:
+        raise ScenarioError(
+            f"{what} {bad.tolist()} out of range: robots are numbered 0..{n - 1}"
+        )
+    uniq, counts = np.unique(arr, return_counts=True)
+    if np.any(counts > 1):
+        raise ScenarioError(f"{what} contain duplicates: {uniq[counts > 1].tolist()}")
+    return arr
+
+
+def nearest_leader(table: np.ndarray, leaders) -> tuple[np.ndarray, np.ndarray]:
+    """Nearest leader ``R(u)`` of every robot and the distance to it, Eq. (2).
+
+    Parameters
+    ----------
+    table : (N, N) float ndarray
+        Shortest-path distances ``T_b`` (see :func:`shortest_path_table`).
+    leaders : sequence of int
+        Leader robots ``D`` (distinct robot indices), in the order that breaks ties.
+
+    Returns
+    -------
+    root : (N,) int ndarray
+        ``root[u]`` is the robot index of ``u``'s nearest leader; ties go to the leader
+        that comes first in ``leaders`` (R11).  Every leader is its own root.
+    dist : (N,) float ndarray
+        ``dist[u] = table[root[u], u]``; ``inf`` for a robot no leader reaches.
+
+    References
+    ----------
+    Sec. IV-B, Eq. (2)-(3) of the paper; SEMANTICS R11, R23.
+
+    Examples
+    --------
+    >>> t = np.abs(np.subtract.outer(np.arange(5.0), np.arange(5.0)))  # a path 0-1-2-3-4
+    >>> root, dist = nearest_leader(t, [3, 1])
+    >>> root.tolist(), dist.tolist()
+    ([1, 1, 3, 3, 3], [1.0, 0.0, 1.0, 0.0, 1.0])
+    """
+    t = np.asarray(table, dtype=float)
+    if t.ndim != 2 or t.shape[0] != t.shape[1]:
+        raise ScenarioError(f"table must be a square (N, N) array, got shape {t.shape}")
+    lead = _leader_array(leaders, t.shape[0])
+    if lead.size == 0:
+        raise ScenarioError("nearest_leader needs at least one leader")
+    slot, dist = _assign(t, lead[None, :])
+    return lead[slot[0]], dist[0]
+
+
+def leader_cost(table: np.ndarray, leaders) -> float:
+    """Eq. (9): the largest distance from any robot to its nearest leader.
+
+    Parameters
+    ----------
+    table : (N, N) float ndarray
+        Shortest-path distances ``T_b``.
+    leaders : sequence of int
+        Leader robots ``D``.
+
+    Returns
+    -------
+    float
+        ``C(D) = max_m max_{u in V_m} d(u, D_m)``; ``inf`` if some robot is unreachable.
+
+    References
+    ----------
+    Sec. IV-D, Eq. (9) of the paper.
+
+    Examples
+    --------
+    >>> t = np.abs(np.subtract.outer(np.arange(5.0), np.arange(5.0)))
+    >>> leader_cost(t, [2]), leader_cost(t, [0, 4])
+    (2.0, 2.0)
+    """
+    _, dist = nearest_leader(table, leaders)
+    return float(dist.max())
+
+
+# --------------------------------------------------------------------------------------
+# Result object
+# --------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class LeaderSelection:
+    """The outcome of :func:`select_leaders` (Algorithm 3).
+
+    Attributes
+    ----------
+    leaders : tuple of int
+        The optimal leaders ``D*``, ascending; the first optimum in lexicographic order of
+        combinations (R22).
+    cost : float
+        Its Eq. (9) cost.
+    group_sizes : tuple of int
+        ``|V_m|`` of each leader's nearest-leader group, in the order of ``leaders``,
+        the leader included (R21, R23).
+    ties : int
+        How many feasible subsets have exactly this cost (R22).  Costs are entries of the
+        same table, so exact float equality is the right test.
+    evaluated : int
+        Subsets evaluated (``brute_force``) or search nodes visited plus leaf subsets
+        checked, over every radius tried (``exact``).
+    method : str
+        ``"brute_force"`` or ``"exact"`` (``"auto"`` resolved).
+    seconds : float
+        Wall time of the selection, including the table when a graph was given.
+    """
+
+    leaders: tuple[int, ...]
+    cost: float
+    group_sizes: tuple[int, ...]
+    ties: int
+    evaluated: int
+    method: str
+    seconds: float
+
+    def to_dict(self) -> dict:
+        """JSON-friendly ``dict`` (lists instead of tuples, plain Python numbers)."""
+        d = asdict(self)
+        d["leaders"] = [int(x) for x in self.leaders]
+        d["group_sizes"] = [int(x) for x in self.group_sizes]
+        d["cost"] = float(self.cost)
+        d["ties"] = int(self.ties)
+        d["evaluated"] = int(self.evaluated)
+        d["seconds"] = float(self.seconds)
+        return d
+
+
+# --------------------------------------------------------------------------------------
+# Validation and messages
+# --------------------------------------------------------------------------------------
+
+
+def _as_table(graph_or_table) -> np.ndarray:
+    if sp.issparse(graph_or_table):
+        if graph_or_table.ndim != 2 or graph_or_table.shape[0] != graph_or_table.shape[1]:
+            raise ScenarioError(
+                f"the graph must be a square (N, N) matrix, got shape {graph_or_table.shape}"
+            )
+        t = shortest_path_table(graph_or_table)
+    else:
+        t = np.asarray(graph_or_table, dtype=float)
+        if t.ndim != 2 or t.shape[0] != t.shape[1]:
+            raise ScenarioError(
+                f"the table must be a square (N, N) array, got shape {t.shape}"
+            )
+        if np.isnan(t).any():
+            raise ScenarioError("the table contains NaN distances")
+        if (t < 0).any():
+            raise ScenarioError("the table contains negative distances")
+        if np.any(np.diag(t) != 0):
+            i = int(np.flatnonzero(np.diag(t) != 0)[0])
+            raise ScenarioError(
+                f"the table's diagonal must be zero (T_b(i, i) = 0), but T_b({i}, {i}) = "
+                f"{t[i, i]:g}"
+            )
+    if t.shape[0] == 0:
+        raise ScenarioError("no robots: the graph or table is empty")
+    if np.isinf(t).any():
+        i, j = (int(x) for x in np.argwhere(np.isinf(t))[0])
+        n_comp = csgraph.connected_components(
+            sp.csr_matrix(np.isfinite(t).astype(np.int8)), directed=False
+        )[0]
+        raise DisconnectedGraphError(
+            f"the sensing graph is not connected ({n_comp} components; e.g. no path from "
+            f"robot {i} to robot {j}); Algorithm 3 needs a connected A(0)"
+        )
+    return t
+
+
+def _check_int(name: str, value, low: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise ScenarioError(f"{name} must be an integer, got {value!r}")
+    if value < low:
+        raise ScenarioError(f"{name} must be >= {low}, got {value}")
+    return int(value)
+
+
+def _bounds_text(low: int, high: int | None) -> str:
+    return f"{low} <= |V_m| <= {high if high is not None else 'N'}"
+
+
+def _infeasible_message(
+    n: int,
+    m: int,
+    k: int,
+    low: int,
+    high: int | None,
+    max_dist: float | None,
+    min_cost: float,
+) -> str:
+    """The message when no subset is feasible, naming the constraint that fails."""
+    head = f"no set of M={m} leaders among {k} candidates (N={n} robots) is feasible: "
+    if max_dist is not None and min_cost > max_dist:
+        return head + (
+            f"Eq. 11 cannot hold, the smallest Eq. 9 cost of any subset is {min_cost:g} "
+            f"> max_tree_distance={max_dist:g}"
+        )
+    tail = f" together with Eq. 11 (max_tree_distance={max_dist:g})" if max_dist is not None else ""
+    return head + (
+        f"no subset's nearest-leader groups satisfy Eq. 10 ({_bounds_text(low, high)}){tail}"
+    )
+
+
+def _cheap_infeasibility(n: int, m: int, low: int, high: int | None) -> str | None:
+    if high is not None and low > high:
+        return f"min_group_size={low} > max_group_size={high}: no group size satisfies Eq. 10"
+    if m * low > n:
+        return (
+            f"Eq. 10 cannot hold: M * min_group_size = {m} * {low} = {m * low} > N = {n} "
+            "robots"
+        )
+    if high is not None and m * high < n:
+        return (
+            f"Eq. 10 cannot hold: M * max_group_size = {m} * {high} = {m * high} < N = {n} "
+            "robots"
+        )
+    return None
+
+
+# --------------------------------------------------------------------------------------
+# Algorithm 3: brute force
+# --------------------------------------------------------------------------------------
+
+
+def _chunk_rows(chunk_size: int, n: int) -> int:
+    return max(1, min(chunk_size, _CHUNK_ELEMENTS // max(n, 1)))
+
+
+def _evaluate(table, subsets, low, high, max_dist):
+    """Cost, group sizes and the two constraint masks of a chunk of subsets."""
+    slot, dist = _assign(table, subsets)
+    cost = dist.max(axis=1)
+    sizes = _group_sizes(slot, subsets.shape[1])
+    eq10 = sizes.min(axis=1) >= low
+    if high is not None:
+        eq10 &= sizes.max(axis=1) <= high
+    # Leaders are at distance 0, so Eq. (11) over V - D is the same as cost <= T_D.
+    eq11 = cost <= max_dist if max_dist is not None else np.ones(len(cost), dtype=bool)
+    return cost, sizes, eq10, eq11
+
+
+def _brute_force(table, pool, m, low, high, max_dist, chunk_size):
+    n = table.shape[0]
+    rows = _chunk_rows(chunk_size, n)
+    combos = itertools.combinations(pool.tolist(), m)
+    best_cost = math.inf
+    best = None
+    ties = 0
+    evaluated = 0
+    min_cost = math.inf
+    while True:
+        flat = np.fromiter(
+            itertools.chain.from_iterable(itertools.islice(combos, rows)), dtype=np.intp
+        )
+        if flat.size == 0:
+            break
+        subsets = flat.reshape(-1, m)
+        evaluated += len(subsets)
+        cost, sizes, eq10, eq11 = _evaluate(table, subsets, low, high, max_dist)
+        min_cost = min(min_cost, float(cost.min()))
+        feasible = eq10 & eq11
+        if not feasible.any():
+            continue
+        c = float(cost[feasible].min())
+        if c > best_cost:
+            continue
+        hits = np.flatnonzero(feasible & (cost == c))
+        if c < best_cost:  # the paper's strict '<': the first subset of the best cost stays
+            best_cost, ties = c, 0
+            best = (subsets[hits[0]].copy(), sizes[hits[0]].copy())
+        ties += len(hits)
+    if best is None:
+        raise InfeasibleLeadersError(
+            _infeasible_message(n, m, len(pool), low, high, max_dist, min_cost)
+        )
+    return best[0], best_cost, best[1], ties, evaluated
+
+
+# --------------------------------------------------------------------------------------
+# Exact search
+# --------------------------------------------------------------------------------------
+
+
+class _Stop(Exception):
+    """Raised inside the search to stop at the first feasible subset."""
+
+
+class _CoverSearch:
+    """Enumerate the ``M``-subsets of the pool whose cost is ``<= r``.
+
+    State per radius: ``cover[c, u] = table[pool[c], u] <= r``.  Nodes carry the chosen
+    pool positions, the ``allowed`` pool positions (not chosen, not excluded by an earlier
+    sibling) and the ``uncovered`` robots.  Every subset with cost ``<= r`` is reached by
+    exactly one path, so the leaves need no deduplication.
+    """
+
+    def __init__(self, table, pool, m, low, high, max_dist, chunk_size):
+        self.table = table
+        self.pool = pool
+        self.m = m
+        self.low = low
+        self.high = high
+        self.max_dist = max_dist
+        self.rows = _chunk_rows(chunk_size, table.shape[0])
+        self.dist = table[pool]  # (K, N)
+        self.evaluated = 0
+
+    # -- one radius ---------------------------------------------------------------------
+
+    def run(self, r: float, *, sizes: bool, first: bool):
+        """Search radius ``r``.
+
+        ``sizes``: check Eq. (10) at the leaves (and prune with the lower bound);
+        ``first``: stop at the first feasible leaf and return ``True``/``False``; otherwise
+        return the list of ``(subsets, cost, group_sizes)`` batches of feasible leaves.
+        """
+        self.cover = self.dist <= r
+        self.not_cover_bits = _pack_bits(~self.cover)
+        self.check_sizes = sizes
+        self.first = first
+        self.found = []
+        k = len(self.pool)
+        try:
+            self._node([], np.ones(k, dtype=bool), np.ones(self.table.shape[0], bool), self.m)
+        except _Stop:
+            return True
+        return False if first else self.found
+
+    def _emit(self, chosen: list[int], tails: np.ndarray) -> None:
+        """Leaves ``chosen + tail`` for each row of ``tails`` (pool positions)."""
+        if len(tails) == 0:
+            return
+        for start in range(0, len(tails), self.rows):
+            part = tails[start : start + self.rows]
+            pos = np.concatenate(
+                [np.broadcast_to(np.asarray(chosen, np.intp), (len(part), len(chosen))), part],
+                axis=1,
+            )
+            subsets = np.sort(self.pool[pos], axis=1)
+            self.evaluated += len(subsets)
+            if not self.check_sizes:
+                if self.first:
+                    raise _Stop
+                cost, sizes, eq10, _ = _evaluate(self.table, subsets, 0, None, None)
+                self.found.append((subsets, cost, sizes))
+                continue
+            cost, sizes, eq10, eq11 = _evaluate(
+                self.table, subsets, self.low, self.high, self.max_dist
+            )
+            ok = eq10 & eq11
+            if ok.any():
+                if self.first:
+                    raise _Stop
+                self.found.append((subsets[ok], cost[ok], sizes[ok]))
+
+    def _too_small(self, chosen: list[int]) -> bool:
+        # Adding a leader only moves robots into the new leader's group, so a partial
+        # group already below min_group_size can never recover.
+        if not self.check_sizes or self.low <= 1 or not chosen:
+            return False
+        ids = np.sort(self.pool[np.asarray(chosen, np.intp)])[None, :]
+        slot, _ = _assign(self.table, ids)
+        return bool(_group_sizes(slot, ids.shape[1]).min() < self.low)
+
+    def _node(self, chosen, allowed, uncovered, k):
+        self.evaluated += 1
+        n_allowed = int(allowed.sum())
+        if n_allowed < k or self._too_small(chosen):
+            return
+        if not uncovered.any():
+            # Covered with fewer leaders: any k further allowed candidates complete it.
+            free = np.flatnonzero(allowed)
+            combos = itertools.combinations(free.tolist(), k)
+            while True:
+                flat = np.fromiter(
+                    itertools.chain.from_iterable(itertools.islice(combos, self.rows)),
+                    dtype=np.intp,
+                )
+                if flat.size == 0:
+                    return
+                self._emit(chosen, flat.reshape(-1, k))
+        cols = np.flatnonzero(uncovered)
+        if k == 1:
+            xs = np.flatnonzero(allowed & self.cover[:, cols].all(axis=1))
+            self._emit(chosen, xs[:, None])
+            return
+        sub = self.cover[:, cols] & allowed[:, None]  # (K, |U|)
+        counts = sub.sum(axis=0)
+        if counts.min() == 0:
+            return
+        if k >= 3 and self._packing_exceeds(sub, counts, k):
+            return
+        u = int(np.argmin(counts))
+        branch = np.flatnonzero(sub[:, u])  # ascending pool positions
+        if k == 2:
+            self._last_two(chosen, allowed, cols, branch)
+            return
+        child_allowed = allowed.copy()
+        for a in branch.tolist():
+            child_allowed[a] = False  # a is chosen here and excluded from later siblings
+            self._node(chosen + [a], child_allowed.copy(), uncovered & ~self.cover[a], k - 1)
+
+    def _packing_exceeds(self, sub, counts, k) -> bool:
+        """Whether ``k + 1`` uncovered robots have pairwise disjoint candidate sets."""
+        used = np.zeros(sub.shape[0], dtype=bool)
+        found = 0
+        for j in np.argsort(counts, kind="stable").tolist():
+            col = sub[:, j]
+            if not (col & used).any():
+                used |= col
+                found += 1
+                if found > k:
+                    return True
+        return False
+
+    def _last_two(self, chosen, allowed, cols, branch):
+        """Both remaining leaders at once: ``a`` from ``branch``, then any completing ``x``.
+
+        Robots are packed 64 to a word, and ``x`` completes ``a`` iff no uncovered robot is
+        missed by both.  (A float matrix product would do the same, but multithreaded BLAS
+        on many small products is slow and erratic on a busy machine.)
+        """
+        self.evaluated += len(branch)
+        uncovered = np.zeros(self.cover.shape[1], dtype=bool)
+        uncovered[cols] = True
+        residual = _pack_bits(uncovered[None, :] & ~self.cover[branch])  # (B, W)
+        xs = np.flatnonzero(allowed)
+        not_x = self.not_cover_bits[xs]  # (X, W)
+        rank = np.full(len(allowed), len(branch), dtype=np.intp)
+        rank[branch] = np.arange(len(branch))
+        step = max(1, _CHUNK_ELEMENTS // max(1, len(xs) * residual.shape[1]))
+        for start in range(0, len(branch), step):
+            res = residual[start : start + step]
+            fits = ~np.bitwise_and(res[:, None, :], not_x[None, :, :]).any(axis=2)
+            # x must not be this branch's a nor an earlier sibling (each subset once)
+            fits &= rank[xs][None, :] > np.arange(start, start + len(res))[:, None]
+            ii, jj = np.nonzero(fits)
+            if len(ii):
+                self._emit(chosen, np.stack([branch[start + ii], xs[jj]], axis=1))
+
+
+def _pack_bits(mask: np.ndarray) -> np.ndarray:
+    """``(R, N)`` bool -> ``(R, ceil(N / 64))`` uint64 bitsets."""
+    packed = np.packbits(mask, axis=1)
+    pad = (-packed.shape[1]) % 8
+    if pad:
+        packed = np.pad(packed, ((0, 0), (0, pad)))
+    return np.ascontiguousarray(packed).view(np.uint64)
+
+
+def _exact(table, pool, m, low, high, max_dist, chunk_size):
+    n = table.shape[0]
+    search = _CoverSearch(table, pool, m, low, high, max_dist, chunk_size)
+    dist = table[pool]
+    radii = np.unique(dist)
+    # Every robot needs a candidate within r: a lower bound on any cost.
+    lo = int(np.searchsorted(radii, dist.min(axis=0).max()))
+    hi = len(radii) - 1  # at the largest radius every subset covers
+    while lo < hi:  # smallest radius with a cover of M leaders (Eq. 10 ignored)
+        mid = (lo + hi) // 2
+        if search.run(float(radii[mid]), sizes=False, first=True):
+            hi = mid
+        else:
+            lo = mid + 1
+    r0 = lo
+    top = len(radii) - 1
+    if max_dist is not None:
+        top = int(np.searchsorted(radii, max_dist, side="right")) - 1
+    if r0 > top:
+        raise InfeasibleLeadersError(
+            _infeasible_message(n, m, len(pool), low, high, max_dist, float(radii[r0]))
+        )
+    sizes_bind = low > 1 or (high is not None and high < n)
+    best = r0
+    if sizes_bind and not search.run(float(radii[r0]), sizes=True, first=True):
+        # Gallop up from r0, then bisect, on "a feasible subset of cost <= r exists".
+        below, step, at = r0, 1, r0
+        while True:
+            at = min(at + step, top)
+            if search.run(float(radii[at]), sizes=True, first=True):
+                break
+            if at == top:
+                raise InfeasibleLeadersError(
+                    _infeasible_message(n, m, len(pool), low, high, max_dist, float(radii[r0]))
+                )
+            below, step = at, step * 2
+        lo, hi = below + 1, at
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if search.run(float(radii[mid]), sizes=True, first=True):
+                hi = mid
+            else:
+                lo = mid + 1
+        best = lo
+    batches = search.run(float(radii[best]), sizes=True, first=False)
+    subsets = np.concatenate([b[0] for b in batches])
+    cost = np.concatenate([b[1] for b in batches])
+    sizes = np.concatenate([b[2] for b in batches])
+    c = cost.min()  # == radii[best]; taking the min keeps this correct regardless
+    hits = np.flatnonzero(cost == c)
+    subsets, sizes = subsets[hits], sizes[hits]
+    first = np.lexsort(subsets.T[::-1])[0]
+    return subsets[first], float(c), sizes[first], len(hits), search.evaluated
+
+
+# --------------------------------------------------------------------------------------
+# Public entry point
+# --------------------------------------------------------------------------------------
+
+
+def select_leaders(
+    graph_or_table,
+    m: int,
+    *,
+    min_group_size: int = 1,
+    max_group_size: int | None = None,
+    max_tree_distance: float | None = None,
+    candidates=None,
+    method: str = "auto",
+    chunk_size: int = 65536,
+) -> LeaderSelection:
+    """Choose ``M`` leaders minimizing Eq. (9) under Eq. (10)-(11): Algorithm 3.
+
+    Parameters
+    ----------
+    graph_or_table : (N, N) scipy.sparse matrix or (N, N) float ndarray
+        The initial sensing graph ``A(0)`` (sparse; the table ``T_b`` is computed with
+        :func:`shortest_path_table`), or the table itself (dense).
+    m : int
+        ``M``, the number of leaders, ``1 <= m <= len(candidates)``.
+    min_group_size, max_group_size : int, optional
+        ``L_m`` and ``U_m`` of Eq. (10); ``|V_m|`` counts the leader (R21).  ``None`` for
+        ``max_group_size`` means no upper bound.
+    max_tree_distance : float, optional
+        ``T_D`` of Eq. (11): every non-leader must be within this shortest-path distance of
+        its nearest leader.  ``None`` means unconstrained.
+    candidates : sequence of int, optional
+        The pool ``V_pl``; all robots by default.  Order does not matter: subsets are
+        formed over the sorted pool.
+    method : {"auto", "brute_force", "exact"}
+        ``"brute_force"`` is the paper's Algorithm 3; ``"exact"`` a branch-and-bound
+        search with the same result; ``"auto"`` uses brute force when
+        ``C(len(candidates), m) <= 200_000``.
+    chunk_size : int
+        Most subsets evaluated in one vectorized chunk; also capped so one ``(S, N)`` work
+        array stays near 32 MB.
+
+    Returns
+    -------
+    LeaderSelection
+        The optimum ``D*`` of Eq. (12): minimum cost, first in lexicographic order of
+        combinations among ties (R22), grouping by nearest leader with ties to the
+        lowest-index leader (R11, R23).
+
+    Raises
+    ------
+    ScenarioError
+        Bad arguments (``m`` out of range, unknown method, bad candidates or table).
+    DisconnectedGraphError
+        The graph is not connected (the table has ``inf`` entries).
+    InfeasibleLeadersError
+        No subset satisfies Eq. (10)-(11); the message names the failing constraint.
+
+    References
+    ----------
+    Sec. IV-D, Eq. (9)-(12), Algorithm 3 of the paper; Sec. IV-B, Eq. (2)-(3);
+    SEMANTICS R21, R22, R23.
+
+    Examples
+    --------
+    A path of five robots with unit spacing: one leader goes in the middle.
+
+    >>> import scipy.sparse as sp
+    >>> path = sp.diags([np.ones(4), np.ones(4)], [-1, 1], format="csr")
+    >>> sel = select_leaders(path, 1)
+    >>> sel.leaders, sel.cost, sel.group_sizes, sel.ties
+    ((2,), 2.0, (5,), 1)
+    >>> select_leaders(path, 2, method="exact").leaders
+    (0, 3)
+    """
+    start = time.perf_counter()
+    if method not in METHODS:
+        raise ScenarioError(f"unknown method '{method}'{did_you_mean(method, METHODS)}; "
+                            f"choose one of {', '.join(METHODS)}")
+    chunk_size = _check_int("chunk_size", chunk_size, 1)
+    table = _as_table(graph_or_table)
+    n = table.shape[0]
+    if candidates is None:
+        pool = np.arange(n, dtype=np.intp)
+    else:
+        pool = np.sort(_leader_array(candidates, n, "candidates"))
+    if isinstance(m, bool) or not isinstance(m, numbers.Integral) or not 1 <= m <= len(pool):
+        raise ScenarioError(
+            f"m (the number of leaders) must be an integer from 1 to the number of "
+            f"candidates ({len(pool)}), got m={m!r}"
+        )
+    m = int(m)
+    low = _check_int("min_group_size", min_group_size, 0)
+    high = None if max_group_size is None else _check_int("max_group_size", max_group_size, 0)
+    if max_tree_distance is not None:
+        max_tree_distance = float(max_tree_distance)
+        if not max_tree_distance >= 0:
+            raise ScenarioError(
+                f"max_tree_distance must be a distance >= 0 (or None), got {max_tree_distance}"
+            )
+    reason = _cheap_infeasibility(n, m, low, high)
+    if reason is not None:
+        raise InfeasibleLeadersError(reason)
+    if method == "auto":
+        method = "brute_force" if math.comb(len(pool), m) <= AUTO_BRUTE_FORCE_LIMIT else "exact"
+    solve = _brute_force if method == "brute_force" else _exact
+    leaders, cost, sizes, ties, evaluated = solve(
+        table, pool, m, low, high, max_tree_distance, chunk_size
+    )
+    return LeaderSelection(
+        leaders=tuple(int(x) for x in leaders),
+        cost=float(cost),
+        group_sizes=tuple(int(x) for x in sizes),
+        ties=int(ties),
+        evaluated=int(evaluated),
+        method=method,
+        seconds=time.perf_counter() - start,
+    )

@@ -1,0 +1,51 @@
+import matplotlib
+
+matplotlib.use("Agg")
+
+import numpy as np
+import pytest
+
+from rendezvous.controllers import Hierarchical
+from rendezvous.graph import disk_graph
+from rendezvous.grouping import build_forest
+from rendezvous.sim import Simulation
+
+PAPER = dict(dt=0.033, max_speed=0.1, sensing_range=0.8, merge_radius=0.1)
+
+
+def make_sim(q, leaders, *, safe_range=0.4, k_max=5000, frames=None, record="full", **kw):
+    params = {**PAPER, **kw}
+    q = np.asarray(q, dtype=float)
+    forest = build_forest(disk_graph(q, params["sensing_range"]), leaders)
+    ctrl = Hierarchical(safe_range, mode=params.pop("mode", "proportional"))
+    return Simulation(q, forest, ctrl, k_max=k_max, frames=frames, record=record, **params)
+
+
+@pytest.fixture(autouse=True)
+def _close_figures():
+    yield
+    import matplotlib.pyplot as plt
+
+    plt.close("all")
+
+
+def tiny_scenario(**overrides):
+    """A small valid scenario mapping (explicit positions on a line)."""
+    data = {
+        "name": "tiny",
+        "robots": {
+            "max_speed": 0.1,
+            "sensing_range": 0.8,
+            "deployment": {"kind": "explicit", "positions": [[0, 0], [0.5, 0], [1.0, 0], [1.5, 0]]},
+        },
+        "leaders": {"ids": [0]},
+        "controller": {"name": "hierarchical", "safe_range": 0.4},
+        "k_max": 3000,
+    }
+    for key, value in overrides.items():
+        node = data
+        parts = key.split(".")
+        for p in parts[:-1]:
+            node = node.setdefault(p, {})
+        node[parts[-1]] = value
+    return data

@@ -1,0 +1,87 @@
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+
+from rendezvous.results import RunResult
+
+from conftest import tiny_scenario
+
+JSON_KEYS = {
+    "converged", "truncated", "k_stop", "steps", "d_sum", "n_robots", "leaders", "groups",
+    "group_sizes", "initial_parent", "final_max_distance_to_leader", "final_lyapunov",
+    "group_graph_connected_every_step", "group_graph_connected_fraction",
+    "max_parent_distance", "max_parent_distance_over_sensing_range",
+    "max_path_over_tree_distance", "handovers", "controller", "seed", "version",
+}
+
+
+def cli(*args):
+    return subprocess.run(
+        [sys.executable, "-m", "rendezvous", *args], capture_output=True, text=True, timeout=120
+    )
+
+
+def test_run_preset_json():
+    p = cli("run", "scenario2_m2", "--seed", "0", "--json")
+    assert p.returncode == 0, p.stderr
+    d = json.loads(p.stdout)
+    assert JSON_KEYS <= set(d)
+    assert d["n_robots"] == 30 and len(d["leaders"]) == 2 and d["seed"] == 0
+    assert sum(d["group_sizes"]) == 30
+    assert sorted(sum(d["groups"], [])) == list(range(30))
+
+
+def test_run_out_writes_everything(tmp_path):
+    out = tmp_path / "run"
+    p = cli("run", "scenario1_n10", "--out", str(out))
+    assert p.returncode == 0, p.stderr
+    for f in ("config.yaml", "metrics.json", "result.npz", "run.json",
+              "trajectories.png", "convergence.png"):
+        assert (out / f).is_file(), f
+    cfg = yaml.safe_load((out / "config.yaml").read_text())
+    assert cfg["seed"] == 0
+    assert json.loads((out / "run.json").read_text())["version"]
+    r = RunResult.load(out)
+    assert r.n_robots == 10 and r.trajectory.shape[1:] == (10, 2)
+    assert json.loads((out / "metrics.json").read_text()) == r.to_dict()
+    # the saved config reproduces the run bit for bit
+    p2 = cli("run", str(out / "config.yaml"), "--json")
+    assert json.loads(p2.stdout)["d_sum"] == r.d_sum
+
+
+def test_presets_and_show():
+    p = cli("presets")
+    assert p.returncode == 0 and "scenario2_m4" in p.stdout
+    p = cli("show", "scenario1_n20")
+    assert p.returncode == 0 and yaml.safe_load(p.stdout)["robots"]["count"] == 20
+
+
+@pytest.mark.parametrize(
+    "mutate, needle",
+    [
+        (lambda d: d["robots"].update(sensing_rnage=1), "did you mean 'sensing_range'"),
+        (lambda d: d["leaders"].update(ids=[12]), "leader 12 does not exist"),
+        (lambda d: d["robots"]["deployment"].update(positions=[[0, 0], [5, 5]]), "disconnected"),
+        (lambda d: d["robots"]["deployment"].update(positions=[[0, 0], [0, 0]]), "share the position"),
+        (lambda d: d.update(leaders={"count": 3, "min_group_size": 2}), "min_group_size"),
+    ],
+)
+def test_user_mistakes_exit_2_without_traceback(tmp_path, mutate, needle):
+    data = tiny_scenario()
+    mutate(data)
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump(data))
+    p = cli("run", str(path))
+    assert p.returncode == 2
+    assert "Traceback" not in p.stderr
+    assert needle in p.stderr
+    assert len([ln for ln in p.stderr.strip().splitlines() if ln.strip()]) <= 2
+
+
+def test_unknown_preset_exit_2():
+    p = cli("run", "scenario9")
+    assert p.returncode == 2 and "Traceback" not in p.stderr and "presets" in p.stderr

@@ -1,0 +1,131 @@
+"""Scenario files: presets, validation and every user mistake's own message."""
+
+import numpy as np
+import pytest
+import yaml
+
+import rendezvous as rv
+from rendezvous.api import run, setup
+from rendezvous.errors import DisconnectedGraphError, InfeasibleLeadersError, ScenarioError
+from rendezvous.scenarios import list_presets, load_scenario
+
+from conftest import tiny_scenario
+
+PRESETS = ["scenario1_n10", "scenario1_n20", "scenario1_n30",
+           "scenario2_m2", "scenario2_m3", "scenario2_m4"]
+
+
+def test_presets_are_listed_and_valid():
+    names = list_presets()
+    for p in PRESETS:
+        assert p in names
+        s = load_scenario(p)
+        assert s.robots.sensing_range == 0.8 and s.robots.max_speed == 0.1
+        assert s.merge_radius == 0.1 and s.dt == 0.033 and s.k_max == 1000
+        assert s.controller.params["safe_range"] == pytest.approx(0.5 * 0.8)
+
+
+@pytest.mark.parametrize("m", [2, 3, 4])
+def test_scenario2_presets_group_sizes_respect_bounds(m):
+    st = setup(f"scenario2_m{m}", seed=0)
+    sizes = st.forest.group_sizes()
+    assert len(sizes) == m and sizes.sum() == 30
+    assert sizes.min() >= 6 and sizes.max() <= 45
+
+
+def test_scenario2_shares_the_scenario1_n30_deployment():
+    a = setup("scenario1_n30", seed=4).positions
+    b = setup("scenario2_m3", seed=4).positions
+    assert np.array_equal(a, b)
+
+
+def test_determinism_bit_for_bit():
+    a = run("scenario2_m3", seed=1)
+    b = run("scenario2_m3", seed=1)
+    assert np.array_equal(a.trajectory, b.trajectory)
+    assert a.to_dict() == b.to_dict()
+    c = run("scenario2_m3", seed=2)
+    assert not np.array_equal(a.initial_positions, c.initial_positions)
+
+
+def test_explicit_positions_from_file(tmp_path):
+    q = np.array([[0, 0], [0.5, 0], [1.0, 0]])
+    (tmp_path / "q.csv").write_text("x,y\n" + "\n".join(f"{a},{b}" for a, b in q))
+    np.save(tmp_path / "q.npy", q)
+    for name in ("q.csv", "q.npy"):
+        data = tiny_scenario()
+        data["robots"]["deployment"] = {"kind": "file", "file": name}
+        path = tmp_path / f"s_{name}.yaml"
+        path.write_text(yaml.safe_dump(data))
+        r = run(str(path))
+        assert np.array_equal(r.initial_positions, q)
+        assert r.converged
+
+
+def _err(data, exc=ScenarioError):
+    with pytest.raises(exc) as info:
+        run(data)
+    msg = str(info.value)
+    assert "\n" not in msg.strip()
+    return msg
+
+
+def test_unknown_key_with_did_you_mean():
+    data = tiny_scenario()
+    data["robots"]["sensing_rnage"] = 0.8
+    assert "unknown key 'robots.sensing_rnage' (did you mean 'sensing_range'?)" in _err(data)
+    data = tiny_scenario()
+    data["k_mx"] = 10
+    assert "did you mean 'k_max'" in _err(data)
+    data = tiny_scenario(**{"controller.safe_rang": 0.3})
+    assert "did you mean 'safe_range'" in _err(data)
+
+
+def test_wrong_type_and_bad_values():
+    assert "k_max" in _err(tiny_scenario(k_max="many"))
+    assert "dt" in _err(tiny_scenario(dt=-1))
+    assert "robots.max_speed" in _err(tiny_scenario(**{"robots.max_speed": 0}))
+
+
+def test_leader_out_of_range():
+    msg = _err(tiny_scenario(**{"leaders.ids": [9]}))
+    assert "leader 9 does not exist" in msg and "0..3" in msg
+
+
+def test_disconnected_initial_graph():
+    data = tiny_scenario(**{"robots.deployment.positions": [[0, 0], [0.5, 0], [3, 0]]})
+    msg = _err(data, DisconnectedGraphError)
+    assert "disconnected" in msg and "2 components" in msg
+
+
+def test_nan_and_duplicate_positions():
+    data = tiny_scenario(**{"robots.deployment.positions": [[0, 0], [float("nan"), 0]]})
+    assert "non-finite" in _err(data) or "finite" in _err(data)
+    data = tiny_scenario(**{"robots.deployment.positions": [[0, 0], [0.5, 0], [0.5, 0]]})
+    assert "robots 1 and 2 share the position" in _err(data)
+
+
+def test_infeasible_group_size_bounds():
+    data = tiny_scenario()
+    data["leaders"] = {"count": 2, "min_group_size": 3}
+    _err(data, InfeasibleLeadersError)
+
+
+def test_unknown_controller_and_preset():
+    assert "did you mean 'hierarchical'" in _err(tiny_scenario(**{"controller.name": "hierarchcal"}))
+    with pytest.raises(ScenarioError, match="did you mean 'scenario2_m3'"):
+        load_scenario("scenario2_m33")
+    with pytest.raises(ScenarioError, match="not found"):
+        load_scenario("missing.yaml")
+
+
+def test_invalid_yaml(tmp_path):
+    p = tmp_path / "bad.yaml"
+    p.write_text("robots: [1, 2\n")
+    with pytest.raises(ScenarioError, match="not valid YAML"):
+        load_scenario(str(p))
+
+
+def test_all_errors_are_rendezvous_errors():
+    assert issubclass(DisconnectedGraphError, rv.RendezvousError)
+    assert issubclass(InfeasibleLeadersError, rv.RendezvousError)
