@@ -101,7 +101,7 @@ class Sensor:
         """Position of ``targets[e]`` in the frame of ``observers[e]``, shape ``(E, 2)``."""
         q = self._q
         if self.frames is None:
-            rel = q[targets] - q[observers]
+            rel = np.take(q, targets, axis=0) - np.take(q, observers, axis=0)
         else:
             o = self.frames.origin[observers]
             c = self._c[observers]
@@ -127,7 +127,8 @@ class Sensor:
         once; otherwise each is measured from its own end.
         """
         if self.frames is None and not self.strict_range:
-            r = self._q[b] - self._q[a]
+            # np.take gathers rows several times faster than fancy indexing
+            r = np.take(self._q, b, axis=0) - np.take(self._q, a, axis=0)
             return r, -r
         return self.relative(a, b), self.relative(b, a)
 

@@ -139,7 +139,7 @@ class Simulation:
 
     def _measure(self, k: int) -> float:
         q = self.q
-        d = q[self._counted_idx] - q[self._counted_root]
+        d = np.take(q, self._counted_idx, axis=0) - np.take(q, self._counted_root, axis=0)
         x = d[:, 0]
         y = d[:, 1]
         dl = np.sqrt(x * x + y * y)
@@ -156,7 +156,7 @@ class Simulation:
         kids = np.flatnonzero(parent >= 0)
         if not kids.size:
             return 0.0
-        e = q[kids] - q[parent[kids]]
+        e = np.take(q, kids, axis=0) - np.take(q, parent[kids], axis=0)
         return float(np.sqrt((e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1]).max()))
 
     # ------------------------------------------------------------------------ step --

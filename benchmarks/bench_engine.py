@@ -1,0 +1,96 @@
+"""Engine benchmarks (issue 2).  Run: ``python benchmarks/bench_engine.py [--quick]``.
+
+Prints:
+1. steps/s of a full logged Scenario 2 run (N = 30, M = 3, trajectory, per-step L and
+   the R13 figures, group connectivity) from the preset;
+2. robot-steps/s of Algorithm 2 (controller + bounding + integration + per-step metrics,
+   summary recording) at N = 1,000, 10,000 and 100,000, density as in Scenario 1
+   (30 robots in 9 m^2, on a jittered grid so that the graph is connected);
+3. grouping (Eq. 2-3) plus shortest-path trees at N = 100,000.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+
+import numpy as np
+
+import rendezvous
+from rendezvous.api import setup
+from rendezvous.controllers import Hierarchical
+from rendezvous.deployment import jittered_grid
+from rendezvous.graph import disk_graph, is_connected
+from rendezvous.grouping import build_forest
+from rendezvous.sim import Simulation
+
+DENSITY = 30 / 9.0  # robots per m^2 in Scenario 1 (N = 30 in 3 m x 3 m)
+
+
+def bench_scenario2(repeats: int) -> None:
+    st = setup("scenario2_m3", seed=0)
+    steps = 0
+    t0 = time.perf_counter()
+    for _ in range(repeats):
+        r = st.simulation().run()
+        steps += r.steps
+    wall = time.perf_counter() - t0
+    print(f"scenario2_m3 full logged run: {repeats} runs x {r.steps} steps, "
+          f"{steps / wall:,.0f} steps/s (incl. setup of the simulation and post-run "
+          f"connectivity figures; k_stop {r.k_stop}, D_sum {r.d_sum:.2f} m)")
+
+
+def swarm(n: int, seed: int = 0):
+    rng = np.random.default_rng(seed)
+    spacing = 1.0 / np.sqrt(DENSITY)
+    q = jittered_grid(n, spacing, 0.1, rng)
+    g = disk_graph(q, 0.8)
+    assert is_connected(g)
+    return q, g
+
+
+def bench_swarm(n: int, steps: int) -> None:
+    q, g = swarm(n)
+    forest = build_forest(g, [n // 2])
+    sim = Simulation(q, forest, Hierarchical(0.4), dt=0.033, max_speed=0.1,
+                     sensing_range=0.8, merge_radius=0.1, k_max=steps, record="summary")
+    for _ in range(3):  # warm up
+        sim._advance()
+    sim.reset()
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        sim._advance()
+    wall = time.perf_counter() - t0
+    print(f"Algorithm 2 step, N = {n:>7,}: {steps} steps in {wall:.3f} s, "
+          f"{n * steps / wall / 1e6:6.2f} M robot-steps/s ({wall / steps * 1e3:.3f} ms/step)")
+
+
+def bench_grouping(n: int) -> None:
+    q, g = swarm(n)
+    for m in (1, 10, 100):
+        leaders = np.random.default_rng(1).choice(n, m, replace=False)
+        t0 = time.perf_counter()
+        f = build_forest(g, leaders)
+        wall = time.perf_counter() - t0
+        print(f"grouping + trees, N = {n:,}, M = {m:>3}: {wall:.3f} s "
+              f"(max tree depth {f.depth().max()})")
+    t0 = time.perf_counter()
+    disk_graph(q, 0.8)
+    print(f"disk graph, N = {n:,}: {time.perf_counter() - t0:.3f} s ({g.nnz // 2:,} edges)")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--quick", action="store_true", help="fewer repeats")
+    a = ap.parse_args()
+    print(f"rendezvous {rendezvous.__version__}, numpy {np.__version__}, "
+          f"Python {platform.python_version()}, {platform.machine()}")
+    bench_scenario2(20 if a.quick else 100)
+    for n, steps in ((1_000, 2000), (10_000, 500), (100_000, 100)):
+        bench_swarm(n, steps // (4 if a.quick else 1))
+    bench_grouping(100_000)
+
+
+if __name__ == "__main__":
+    main()
