@@ -24,8 +24,17 @@ from .errors import (  # noqa: E402
     ScenarioError,
 )
 
+from .api import run, setup  # noqa: E402
+from .results import RunResult  # noqa: E402
+from .scenarios import list_presets, load_scenario  # noqa: E402
+
 __all__ = [
     "__version__",
+    "run",
+    "setup",
+    "RunResult",
+    "load_scenario",
+    "list_presets",
     "RendezvousError",
     "ScenarioError",
     "DisconnectedGraphError",
