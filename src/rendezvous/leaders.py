@@ -18,10 +18,13 @@ Two methods compute the same answer:
     ``r`` of one of its leaders; the search branches on the uncovered robot with the fewest
     candidates able to cover it, excludes earlier siblings so that every subset is reached
     at most once, prunes with a packing bound and with the lower group-size bound (group
-    sizes only shrink as leaders are added), and finishes the last two levels with one
-    matrix product.  The smallest feasible radius is found by binary search over the
-    distinct table values, and all feasible subsets at that radius are enumerated to take
-    the lexicographically first and count ties.
+    sizes only shrink as leaders are added), and finishes the last two levels in one
+    vectorized bitset test.  The smallest covering radius is found by binary search over
+    the distinct table values, then (only if Eq. 10 binds) the smallest radius with a
+    feasible subset by galloping and bisection; all feasible subsets at that radius are
+    enumerated to take the lexicographically first and count ties.  Its worst case is a
+    tight or infeasible Eq. (10), when many covering subsets must be checked before one
+    fits (or none is proved to).
 
 Distances are read as ``table[leader, robot]`` (row = source robot, as the paper's ``T_b``);
 for the symmetric table of an undirected graph the orientation does not matter.
@@ -133,9 +136,11 @@ def _leader_array(leaders, n: int, what: str = "leaders") -> np.ndarray:
     arr = np.asarray(list(leaders) if not isinstance(leaders, np.ndarray) else leaders)
     if arr.ndim != 1:
         raise ScenarioError(f"{what} must be a 1-D sequence of robot indices")
-    if arr.size and not np.issubdtype(arr.dtype, np.integer):
-        if not np.all(np.equal(np.mod(arr, 1), 0)):
-            raise ScenarioError(f"{what} must be integer robot indices, got {arr.tolist()}")
+    integral = arr.dtype.kind in "iu" or (
+        arr.dtype.kind == "f" and bool(np.all(np.isfinite(arr) & (np.mod(arr, 1) == 0)))
+    )
+    if arr.size and not integral:
+        raise ScenarioError(f"{what} must be integer robot indices, got {arr.tolist()}")
     arr = arr.astype(np.intp)
     bad = arr[(arr < 0) | (arr >= n)]
     if bad.size:
@@ -480,16 +485,12 @@ class _CoverSearch:
             )
             subsets = np.sort(self.pool[pos], axis=1)
             self.evaluated += len(subsets)
-            if not self.check_sizes:
-                if self.first:
-                    raise _Stop
-                cost, sizes, eq10, _ = _evaluate(self.table, subsets, 0, None, None)
-                self.found.append((subsets, cost, sizes))
-                continue
+            if not self.check_sizes and self.first:
+                raise _Stop  # every leaf is a cover of cost <= r
             cost, sizes, eq10, eq11 = _evaluate(
                 self.table, subsets, self.low, self.high, self.max_dist
             )
-            ok = eq10 & eq11
+            ok = eq10 & eq11 if self.check_sizes else np.ones(len(subsets), dtype=bool)
             if ok.any():
                 if self.first:
                     raise _Stop
@@ -563,9 +564,9 @@ class _CoverSearch:
         on many small products is slow and erratic on a busy machine.)
         """
         self.evaluated += len(branch)
-        uncovered = np.zeros(self.cover.shape[1], dtype=bool)
-        uncovered[cols] = True
-        residual = _pack_bits(uncovered[None, :] & ~self.cover[branch])  # (B, W)
+        uncovered = np.zeros((1, self.cover.shape[1]), dtype=bool)
+        uncovered[0, cols] = True
+        residual = _pack_bits(uncovered) & self.not_cover_bits[branch]  # (B, W)
         xs = np.flatnonzero(allowed)
         not_x = self.not_cover_bits[xs]  # (X, W)
         rank = np.full(len(allowed), len(branch), dtype=np.intp)
@@ -573,7 +574,10 @@ class _CoverSearch:
         step = max(1, _CHUNK_ELEMENTS // max(1, len(xs) * residual.shape[1]))
         for start in range(0, len(branch), step):
             res = residual[start : start + step]
-            fits = ~np.bitwise_and(res[:, None, :], not_x[None, :, :]).any(axis=2)
+            both = res[:, None, 0] & not_x[None, :, 0]
+            for w in range(1, res.shape[1]):
+                both |= res[:, None, w] & not_x[None, :, w]
+            fits = both == 0
             # x must not be this branch's a nor an earlier sibling (each subset once)
             fits &= rank[xs][None, :] > np.arange(start, start + len(res))[:, None]
             ii, jj = np.nonzero(fits)
@@ -583,11 +587,10 @@ class _CoverSearch:
 
 def _pack_bits(mask: np.ndarray) -> np.ndarray:
     """``(R, N)`` bool -> ``(R, ceil(N / 64))`` uint64 bitsets."""
-    packed = np.packbits(mask, axis=1)
-    pad = (-packed.shape[1]) % 8
-    if pad:
-        packed = np.pad(packed, ((0, 0), (0, pad)))
-    return np.ascontiguousarray(packed).view(np.uint64)
+    rows, n = mask.shape
+    padded = np.zeros((rows, -(-n // 64) * 64), dtype=bool)
+    padded[:, :n] = mask
+    return np.packbits(padded, axis=1).view(np.uint64)
 
 
 def _exact(table, pool, m, low, high, max_dist, chunk_size):
