@@ -85,3 +85,19 @@ def test_user_mistakes_exit_2_without_traceback(tmp_path, mutate, needle):
 def test_unknown_preset_exit_2():
     p = cli("run", "scenario9")
     assert p.returncode == 2 and "Traceback" not in p.stderr and "presets" in p.stderr
+
+
+def test_delayed_progress_bar_appears_only_after_the_delay():
+    from rendezvous.cli import DelayedProgress
+
+    quiet = DelayedProgress("x", delay=3600)
+    quiet(10, 100)
+    assert quiet.bar is None
+    shown = DelayedProgress("x", delay=0.0)
+    shown(10, 100)
+    assert shown.bar is not None
+    shown(100, 100)
+    shown.close()
+    off = DelayedProgress("x", delay=0.0, enabled=False)
+    off(10, 100)
+    assert off.bar is None

@@ -129,3 +129,14 @@ def test_invalid_yaml(tmp_path):
 def test_all_errors_are_rendezvous_errors():
     assert issubclass(DisconnectedGraphError, rv.RendezvousError)
     assert issubclass(InfeasibleLeadersError, rv.RendezvousError)
+
+
+def test_huge_full_trajectory_is_refused_with_advice():
+    data = {
+        "robots": {"count": 40000, "deployment": {"kind": "grid", "spacing": 0.5}},
+        "leaders": {"ids": [0]},
+        "controller": {"name": "hierarchical", "safe_range": 0.4},
+        "k_max": 20000,
+    }
+    with pytest.raises(ScenarioError, match="output.record: summary"):
+        setup(data).simulation()

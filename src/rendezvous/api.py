@@ -30,6 +30,7 @@ from .sim import Simulation
 __all__ = ["Setup", "setup", "run", "seed_streams", "deploy", "choose_leaders"]
 
 _STREAMS = ("deployment", "leaders", "simulation", "frames")
+TRAJECTORY_LIMIT_GIB = 4.0  # refuse to allocate a larger trajectory in record: full
 
 
 def seed_streams(seed: int) -> dict[str, np.random.Generator]:
@@ -61,6 +62,14 @@ class Setup:
 
     def simulation(self) -> Simulation:
         s = self.scenario
+        n = self.positions.shape[0]
+        gib = (s.k_max + 1) * n * 2 * 8 / 2**30
+        if s.output.record == "full" and gib > TRAJECTORY_LIMIT_GIB:
+            raise ScenarioError(
+                f"the full trajectory of {n} robots over k_max = {s.k_max} steps needs "
+                f"{gib:.1f} GiB; set 'output.record: summary' (per-step figures only) or "
+                "lower k_max"
+            )
         return Simulation(
             self.positions,
             self.forest,
