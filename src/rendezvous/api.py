@@ -83,6 +83,7 @@ class Setup:
             strict_range=s.sensing.strict_range,
             record=s.output.record,
             seed=self.sim_seed,
+            sensing=s.sensing.to_model(),
         )
 
     def resolved_config(self) -> dict:

@@ -136,6 +136,35 @@ def run(
 
 
 @app.command()
+def compare(
+    scenario: str = typer.Argument(..., help="Scenario file or preset, or a comma-separated list (e.g. scenario1_n10,scenario1_n20,scenario1_n30)."),
+    algorithms: str = typer.Option("hierarchical,consensus,circumcenter", "--algorithms", "-a",
+                                   help="Comma-separated controller names or package.module:Class paths."),
+    deployments: int = typer.Option(20, "--deployments", "-k", help="Seeded deployments per scenario."),
+    seed: int = typer.Option(0, "--seed", "-s", help="Master seed of the per-deployment seeds."),
+    out_dir: Optional[Path] = typer.Option(None, "--out", "-o", help="Write tables (CSV, JSON) and figures here."),
+    no_progress: bool = typer.Option(False, "--no-progress", help="Never show a progress bar."),
+):
+    """Run several algorithms on the same seeded deployments (Table I, Fig. 3)."""
+    from .compare import compare as compare_api
+
+    with user_errors():
+        progress = DelayedProgress("compare", enabled=not no_progress)
+        try:
+            result = compare_api(scenario, algorithms=algorithms, deployments=deployments,
+                                 seed=seed, progress=progress)
+        finally:
+            progress.close()
+        if out_dir is not None:
+            result.save(out_dir)
+        out.print(result.format_table(), highlight=False, soft_wrap=True)
+        runs = len(result.runs)
+        out.print(f"{runs} runs in {result.wall_time:.1f} s", highlight=False)
+        if out_dir is not None:
+            out.print(f"results written to {out_dir}/", highlight=False)
+
+
+@app.command()
 def presets():
     """List the built-in scenario presets."""
     from .scenarios import list_presets

@@ -11,6 +11,20 @@ robot knows (for a unicycle, its body frame).  With ``frames=None`` every frame 
 with the world; the result is the same up to floating point, which the frame-invariance
 test checks.
 
+Sensing models (``sensing.model`` in a scenario, :func:`make_sensor`):
+
+* ``exact`` (default, :class:`Sensor`): exact relative positions;
+* ``noisy`` (:class:`NoisySensor`): every reading is the true range plus Gaussian noise of
+  standard deviation ``range_std`` (m) and the true bearing plus Gaussian noise of
+  ``bearing_std`` (rad), drawn from a generator spawned from the run's generator, so a run
+  stays reproducible bit for bit from ``(config, seed)``;
+* ``bearing_only`` (:class:`BearingOnlySensor`): unit bearings (:meth:`Sensor.bearing`)
+  and a binary proximity detector (:meth:`Sensor.within`); relative positions are not
+  available and asking for them is a :class:`SensingError`.
+
+Who is detected (the ``S_R``-disk graph, :meth:`Sensor.neighbor_pairs`) uses the true
+distances under every model; noise affects only the measurements.
+
 References
 ----------
 Sec. III-B, Remark 1; SEMANTICS R13 (the default sensor keeps reporting a tracked parent
@@ -23,7 +37,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Frames", "Sensor", "random_frames"]
+from .errors import RendezvousError
+
+__all__ = [
+    "Frames",
+    "Sensor",
+    "NoisySensor",
+    "BearingOnlySensor",
+    "SensingModel",
+    "SensingError",
+    "make_sensor",
+    "random_frames",
+]
+
+SENSING_MODELS = ("exact", "noisy", "bearing_only")
+BEARING_BLOCKING = ("wait_for_merge", "ssr_proximity")
+
+
+class SensingError(RendezvousError, ValueError):
+    """A controller asked for a measurement its sensing model does not provide."""
 
 
 @dataclass(frozen=True)
@@ -137,9 +169,157 @@ class Sensor:
 
         Both directions of each edge are listed; ``rel[e]`` is in ``observer[e]``'s frame.
         """
+        obs, tgt = self.neighbor_pairs(obstacles)
+        return obs, tgt, self.relative(obs, tgt)
+
+    # model = which measurements exist; the base class is the exact model
+    model = "exact"
+
+    def neighbor_pairs(self, obstacles=None) -> tuple[np.ndarray, np.ndarray]:
+        """Who detects whom (``S_R``-disk graph): ``(observer, target)``, both directions,
+        sorted by observer then target.  Available under every sensing model."""
         from .graph import disk_edges
 
         e = disk_edges(self._q, self.sensing_range, obstacles)
         obs = np.concatenate([e[:, 0], e[:, 1]])
         tgt = np.concatenate([e[:, 1], e[:, 0]])
-        return obs, tgt, self.relative(obs, tgt)
+        order = np.lexsort((tgt, obs))
+        return obs[order], tgt[order]
+
+    def bearing(self, observers: np.ndarray, targets: np.ndarray) -> np.ndarray:
+        """Unit vector from each observer toward its target, in the observer's frame.
+
+        ``(E, 2)``; a zero vector where observer and target coincide (e.g. a self-link).
+        """
+        rel = self.relative(observers, targets)
+        d = np.sqrt(rel[:, 0] * rel[:, 0] + rel[:, 1] * rel[:, 1])
+        return rel / np.where(d > 0, d, np.inf)[:, None]
+
+    def within(self, observers, targets, radius: float, strict: bool = False) -> np.ndarray:
+        """Proximity detection: whether each target is within ``radius`` of its observer
+        (``<=``, or ``<`` when ``strict``), ``(E,)`` bool."""
+        rel = self.relative(observers, targets)
+        d2 = rel[:, 0] * rel[:, 0] + rel[:, 1] * rel[:, 1]
+        return d2 < radius * radius if strict else d2 <= radius * radius
+
+
+@dataclass(frozen=True)
+class SensingModel:
+    """Which sensor a run uses (the scenario's ``sensing`` section).
+
+    Parameters
+    ----------
+    model : {"exact", "noisy", "bearing_only"}
+    range_std, bearing_std : float
+        ``noisy``: standard deviations of the range (m) and bearing (rad) noise.
+    bearing_blocking : {"wait_for_merge", "ssr_proximity"}
+        ``bearing_only``: how Algorithm 2's blocking test (R8) is made without ranges.
+        ``wait_for_merge``: range is used only to detect ``eps``-meetings, so a parent
+        waits until every child has merged into it (within ``eps``), as with
+        ``SSR = eps`` in Scenario 5.  ``ssr_proximity``: the robot also has a binary
+        proximity detector at ``SSR`` and runs R8 as written.
+    """
+
+    model: str = "exact"
+    range_std: float = 0.0
+    bearing_std: float = 0.0
+    bearing_blocking: str = "wait_for_merge"
+
+    def __post_init__(self):
+        if self.model not in SENSING_MODELS:
+            raise SensingError(
+                f"unknown sensing model {self.model!r}: use one of {', '.join(SENSING_MODELS)}"
+            )
+        if self.bearing_blocking not in BEARING_BLOCKING:
+            raise SensingError(
+                f"unknown bearing_blocking {self.bearing_blocking!r}: use "
+                f"{' or '.join(BEARING_BLOCKING)}"
+            )
+        if not (self.range_std >= 0 and self.bearing_std >= 0):
+            raise SensingError("range_std and bearing_std must be non-negative")
+
+
+class NoisySensor(Sensor):
+    """Relative positions with seeded Gaussian range and bearing noise.
+
+    Each query is a fresh reading: ``r' = max(0, r + range_std n1)``,
+    ``theta' = theta + bearing_std n2`` with ``n1, n2 ~ N(0, 1)`` from ``rng``, in the
+    observer's frame (so the noise is the same whatever the frames).  Both ends of a link
+    measure independently.  Detection (:meth:`neighbor_pairs`) uses true distances.
+    """
+
+    model = "noisy"
+
+    def __init__(self, sensing_range, frames=None, strict_range=False, *, rng,
+                 range_std: float = 0.0, bearing_std: float = 0.0):
+        super().__init__(sensing_range, frames, strict_range)
+        self.rng = rng
+        self.range_std = float(range_std)
+        self.bearing_std = float(bearing_std)
+
+    def relative(self, observers, targets):
+        rel = super().relative(observers, targets)
+        if rel.shape[0] == 0 or (self.range_std == 0 and self.bearing_std == 0):
+            return rel
+        noise = self.rng.standard_normal((rel.shape[0], 2))
+        r = np.sqrt(rel[:, 0] * rel[:, 0] + rel[:, 1] * rel[:, 1])
+        theta = np.arctan2(rel[:, 1], rel[:, 0]) + self.bearing_std * noise[:, 1]
+        r = np.maximum(r + self.range_std * noise[:, 0], 0.0)
+        return np.stack([r * np.cos(theta), r * np.sin(theta)], axis=1)
+
+    def mutual(self, a, b):
+        return self.relative(a, b), self.relative(b, a)
+
+
+class BearingOnlySensor(Sensor):
+    """Bearings and a binary proximity detector; no relative positions.
+
+    :meth:`bearing` and :meth:`within` work; :meth:`relative`, :meth:`mutual` and
+    :meth:`neighbors` raise :class:`SensingError`.  ``bearing_blocking`` tells tree
+    controllers how to make the blocking test (see :class:`SensingModel`).
+    """
+
+    model = "bearing_only"
+
+    def __init__(self, sensing_range, frames=None, strict_range=False, *,
+                 bearing_blocking: str = "wait_for_merge"):
+        super().__init__(sensing_range, frames, strict_range)
+        self.bearing_blocking = bearing_blocking
+
+    def _exact(self, observers, targets):
+        return Sensor.relative(self, observers, targets)
+
+    def relative(self, observers, targets):
+        raise SensingError(
+            "sensing.model 'bearing_only' measures bearings only, but the controller asked "
+            "for relative positions: use a controller that supports bearing-only sensing "
+            "(hierarchical) or sensing.model 'exact' or 'noisy'"
+        )
+
+    def mutual(self, a, b):
+        return self.relative(a, b), self.relative(b, a)
+
+    def bearing(self, observers, targets):
+        rel = self._exact(observers, targets)
+        d = np.sqrt(rel[:, 0] * rel[:, 0] + rel[:, 1] * rel[:, 1])
+        return rel / np.where(d > 0, d, np.inf)[:, None]
+
+    def within(self, observers, targets, radius, strict=False):
+        rel = self._exact(observers, targets)
+        d2 = rel[:, 0] * rel[:, 0] + rel[:, 1] * rel[:, 1]
+        return d2 < radius * radius if strict else d2 <= radius * radius
+
+
+def make_sensor(model: SensingModel | None, sensing_range: float, frames=None,
+                strict_range: bool = False, rng: np.random.Generator | None = None) -> Sensor:
+    """The sensor of a run.  ``noisy`` spawns its own generator from ``rng`` (the run's),
+    so it never shifts another consumer's stream and a run is reproducible from its seed."""
+    if model is None or model.model == "exact":
+        return Sensor(sensing_range, frames, strict_range)
+    if model.model == "noisy":
+        if rng is None:
+            raise ValueError("the noisy sensing model needs the run's generator")
+        return NoisySensor(sensing_range, frames, strict_range, rng=rng.spawn(1)[0],
+                           range_std=model.range_std, bearing_std=model.bearing_std)
+    return BearingOnlySensor(sensing_range, frames, strict_range,
+                             bearing_blocking=model.bearing_blocking)

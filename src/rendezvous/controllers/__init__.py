@@ -1,4 +1,5 @@
-"""Controllers: Algorithm 2 and (in later modules) the baselines.
+"""Controllers: Algorithm 2 and the baselines of Scenario 1 (consensus [11], circumcenter
+[12], connectivity-preserving consensus [4]).
 
 ``get_controller(name, **params)`` builds one by registered name or by import path
 ``package.module:Class``.
@@ -10,9 +11,17 @@ import importlib
 
 from ..errors import ScenarioError, did_you_mean
 from .base import Command, Controller, Observation, Problem, row_norm, saturate
+from .circumcenter import Circumcenter
+from .connectivity import ConnectivityConsensus
+from .consensus import Consensus
 from .hierarchical import Hierarchical
 
-REGISTRY: dict[str, type[Controller]] = {"hierarchical": Hierarchical}
+REGISTRY: dict[str, type[Controller]] = {
+    "hierarchical": Hierarchical,
+    "consensus": Consensus,
+    "circumcenter": Circumcenter,
+    "connectivity": ConnectivityConsensus,
+}
 
 __all__ = [
     "Command",
@@ -22,6 +31,9 @@ __all__ = [
     "saturate",
     "row_norm",
     "Hierarchical",
+    "Consensus",
+    "Circumcenter",
+    "ConnectivityConsensus",
     "REGISTRY",
     "get_controller_class",
 ]

@@ -71,6 +71,8 @@ class Hierarchical(Controller):
         return self._tree[1:]
 
     def step(self, obs: Observation) -> Command:
+        if obs.sensor.model == "bearing_only":
+            return self._step_bearing_only(obs)
         p = self.problem
         parent = obs.parent
         me, ps, has, has_grand = self._links(parent)
@@ -92,6 +94,38 @@ class Hierarchical(Controller):
         v = rel * factor[:, None]
         # R9: hand over within eps, unless the parent is a root (T(k) is read, R7)
         hand = go & has_grand & (dist < p.merge_radius)
+        new_parent = None
+        if hand.any():
+            new_parent = parent.copy()
+            new_parent[hand] = parent[ps[hand]]
+        return Command(v, new_parent)
+
+    def _step_bearing_only(self, obs: Observation) -> Command:
+        """Algorithm 2 with bearings and a proximity detector (``sensing.model:
+        bearing_only``).
+
+        A robot that may move goes at ``S_m`` along the bearing to its parent; range is
+        used only through the sensor's binary detector: to detect an ``eps``-meeting
+        (R9, strict ``<``) and for the blocking test (R8), whose radius is the sensor's
+        named choice ``bearing_blocking``: ``wait_for_merge`` (children must be within
+        ``eps``) or ``ssr_proximity`` (within ``SSR``, as R8).  A child of a root that has
+        met it holds still (it cannot hand over, and without a range it cannot slow down).
+        ``gain`` and ``mode`` are not used.
+        """
+        p = self.problem
+        s = obs.sensor
+        parent = obs.parent
+        me, ps, has, has_grand = self._links(parent)
+        bearing = s.bearing(me, ps)
+        met = s.within(me, ps, p.merge_radius, strict=True)
+        radius = p.merge_radius if s.bearing_blocking == "wait_for_merge" else self.safe_range
+        far = ~s.within(ps, me, radius)  # the parent's detector, on each of its children
+        blocked = np.zeros(parent.shape[0], dtype=bool)
+        blocked[ps[far & has]] = True
+        go = has & ~blocked
+        hold = met & ~has_grand  # met a root parent: nothing left to do
+        v = bearing * ((go & ~hold) * p.max_speed)[:, None]
+        hand = go & has_grand & met
         new_parent = None
         if hand.any():
             new_parent = parent.copy()

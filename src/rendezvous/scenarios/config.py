@@ -153,11 +153,40 @@ class SensingConfig(_Strict):
     """``frames``: ``aligned`` or ``random`` local frames (the result must not change).
 
     ``strict_range``: a tracked robot beyond ``S_R`` becomes unobservable (R13 option).
+
+    ``model``: ``exact`` relative positions (default); ``noisy`` with seeded Gaussian
+    ``range_std`` (m) and ``bearing_std`` (rad); ``bearing_only`` (bearings plus an
+    ``eps`` proximity detector), where ``bearing_blocking`` names how Algorithm 2's
+    blocking test is made: ``wait_for_merge`` (default: a parent waits until its children
+    are within ``eps``) or ``ssr_proximity`` (a binary detector at ``SSR``).  See
+    :mod:`rendezvous.sensing`.
     """
 
-    model: Literal["exact"] = "exact"
+    model: Literal["exact", "noisy", "bearing_only"] = "exact"
     frames: Literal["aligned", "random"] = "aligned"
     strict_range: bool = False
+    range_std: float = Field(0.0, ge=0.0, description="noisy: range noise std (m)")
+    bearing_std: float = Field(0.0, ge=0.0, description="noisy: bearing noise std (rad)")
+    bearing_blocking: Literal["wait_for_merge", "ssr_proximity"] | None = None
+
+    @model_validator(mode="after")
+    def _model_params(self):
+        if self.model != "noisy" and (self.range_std or self.bearing_std):
+            raise ValueError("range_std and bearing_std are only read with model 'noisy'")
+        if self.model != "bearing_only" and self.bearing_blocking is not None:
+            raise ValueError("bearing_blocking is only read with model 'bearing_only'")
+        return self
+
+    def to_model(self):
+        """The :class:`rendezvous.sensing.SensingModel` the engine builds its sensor from."""
+        from ..sensing import SensingModel
+
+        return SensingModel(
+            model=self.model,
+            range_std=self.range_std,
+            bearing_std=self.bearing_std,
+            bearing_blocking=self.bearing_blocking or "wait_for_merge",
+        )
 
 
 class OutputConfig(_Strict):

@@ -25,7 +25,7 @@ import numpy as np
 from ..controllers.base import Controller, Observation, Problem, saturate
 from ..dynamics import SingleIntegrator
 from ..grouping import Forest
-from ..sensing import Frames, Sensor
+from ..sensing import Frames, SensingModel, make_sensor
 
 __all__ = ["Simulation", "StepInfo"]
 
@@ -57,6 +57,9 @@ class Simulation:
         and the final positions (for very large swarms).
     seed : int or numpy SeedSequence, optional
         Seeds the run's generator (passed to the controller).
+    sensing : SensingModel, optional
+        The sensing model (default exact); ``noisy`` draws from a generator spawned from
+        the run's generator.
     """
 
     def __init__(
@@ -74,6 +77,7 @@ class Simulation:
         strict_range: bool = False,
         record: str = "full",
         seed=None,
+        sensing: SensingModel | None = None,
     ):
         if record not in ("full", "summary"):
             raise ValueError("record must be 'full' or 'summary'")
@@ -89,6 +93,7 @@ class Simulation:
         self.strict_range = strict_range
         self.record = record
         self.seed = seed
+        self.sensing = sensing
         self.dynamics = SingleIntegrator()
         self.reset()
 
@@ -105,7 +110,9 @@ class Simulation:
         self.active = np.ones(n, dtype=bool)
         self.is_leader = np.zeros(n, dtype=bool)
         self.is_leader[self.forest.leaders] = True
-        self.sensor = Sensor(self.sensing_range, self.frames, self.strict_range)
+        self.sensor = make_sensor(
+            self.sensing, self.sensing_range, self.frames, self.strict_range, self.rng
+        )
         problem = Problem(
             n_robots=n,
             leaders=self.forest.leaders.copy(),
