@@ -27,9 +27,12 @@ from .scenarios import Scenario, load_scenario
 from .sensing import Frames, random_frames
 from .sim import Simulation
 
-__all__ = ["Setup", "setup", "run", "seed_streams", "deploy", "choose_leaders"]
+__all__ = ["Setup", "setup", "run", "seed_streams", "deploy", "choose_leaders",
+           "herding_goals", "schedule_events"]
+from .sim.events import EventSchedule, Herding, resolve_events
 
-_STREAMS = ("deployment", "leaders", "simulation", "frames")
+# appending a stream never changes the earlier ones (SeedSequence children are by index)
+_STREAMS = ("deployment", "leaders", "simulation", "frames", "events")
 TRAJECTORY_LIMIT_GIB = 4.0  # refuse to allocate a larger trajectory in record: full
 
 
@@ -53,6 +56,9 @@ class Setup:
     sim_seed: np.random.SeedSequence
 
     def make_controller(self) -> Controller:
+    events: EventSchedule | None = None
+    herding: Herding | None = None
+
         cfg = self.scenario.controller
         cls = get_controller_class(cfg.name)
         try:
@@ -91,7 +97,19 @@ class Setup:
         reproduces the run bit for bit (the version is kept beside it, in ``run.json``)."""
         cfg = self.scenario.resolved()
         cfg["seed"] = self.seed
+            events=self.events,
+            herding=self.herding,
+            arena=(s.arena.x, s.arena.y),
+            algorithm1=self.algorithm1_enabled,
+            loss_probability=s.algorithm1.loss_probability,
         return cfg
+
+    @property
+    def algorithm1_enabled(self) -> bool:
+        a = self.scenario.algorithm1
+        if a.enabled == "auto":
+            return self.positions.shape[0] <= a.max_robots
+        return bool(a.enabled)
 
 
 def deploy(scenario: Scenario, rng: np.random.Generator) -> np.ndarray:
@@ -167,7 +185,40 @@ def setup(scenario, seed: int | None = None) -> Setup:
     if scenario.sensing.frames == "random":
         frames = random_frames(q.shape[0], streams["frames"])
     sim_seed = np.random.SeedSequence(seed).spawn(len(_STREAMS))[2]
-    return Setup(scenario, seed, q, graph, forest, selection, frames, sim_seed)
+    herding = herding_goals(scenario, q, forest.leaders)
+    events = schedule_events(scenario, q.shape[0], forest.leaders, herding, streams["events"])
+    return Setup(scenario, seed, q, graph, forest, selection, frames, sim_seed, events, herding)
+
+
+def herding_goals(scenario: Scenario, positions: np.ndarray, leaders) -> Herding | None:
+    """R14 goals ``(M, 2)`` per group (NaN rows: no goal), assigned as the scenario says."""
+    h = scenario.herding
+    if h is None:
+        return None
+    m = len(leaders)
+    goals = np.full((m, 2), np.nan)
+    given = [i for i, g in enumerate(h.goals) if g is not None]
+    pts = np.array([h.goals[i] for i in given], dtype=float)
+    if h.assign == "ordered":
+        goals[given] = pts
+    else:  # nearest: the assignment with the smallest total distance
+        from scipy.optimize import linear_sum_assignment
+
+        q = positions[np.asarray(leaders)]
+        cost = np.linalg.norm(q[:, None, :] - pts[None, :, :], axis=2)
+        rows, cols = linear_sum_assignment(cost)
+        goals[rows] = pts[cols]
+    return Herding(goals=goals, gain=h.gain)
+
+
+def schedule_events(scenario: Scenario, n: int, leaders, herding, rng) -> EventSchedule:
+    """The scenario's events resolved against the leaders (``robot: random`` drawn here)."""
+    specs = [e.model_dump() for e in scenario.events]
+    if scenario.herding is not None and scenario.herding.start is not None:
+        specs.append({"t": scenario.herding.start - 1, "kind": "herding_start"})
+    groups = () if herding is None else herding.groups
+    return resolve_events(specs, n_robots=n, leaders=leaders, k_max=scenario.k_max, rng=rng,
+                          leader_policy=scenario.faults.leader_policy, herding_groups=groups)
 
 
 def run(scenario, seed: int | None = None, progress=None) -> RunResult:

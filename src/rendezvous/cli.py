@@ -103,6 +103,27 @@ def _summary_table(result) -> Table:
               f"({d['max_parent_distance_over_sensing_range']:.2f} S_R)")
     t.add_row("max path / tree distance (Thm 3)", f"{d['max_path_over_tree_distance']:.4f}")
     t.add_row("hand-overs", str(d["handovers"]))
+    a1 = d.get("algorithm1")
+    if a1:
+        t.add_row("Algorithm 1 on A(0)", f"{a1['rounds_to_complete']} rounds to complete, "
+                  f"{a1['rounds_to_detect']} to detect (hop diameter {a1['hop_diameter']}), "
+                  f"{a1['messages']} messages, {a1['edge_records']} edge records")
+    if d.get("events"):
+        tot = d["algorithm1_total"]
+        t.add_row("events / regenerations", f"{len(d['events'])} / {len(d['regenerations'])}"
+                  + (f" (Algorithm 1 re-runs: {d['algorithm1_reruns']}, all runs "
+                     f"{tot['rounds_to_complete']} rounds, {tot['messages']} messages)"
+                     if tot else ""))
+        t.add_row("faulty: mobility / disconnected", f"{d['mobility_faulty'] or '-'} / "
+                  f"{d['disconnected'] or '-'}")
+        t.add_row("orphans (R18)", f"{d['orphans'] or 'none'}")
+        if d["leader_changes"]:
+            t.add_row("leader changes", "; ".join(
+                f"group {c['group']}: {c['old_leader']} -> {c['new_leader']} ({c['policy']})"
+                for c in d["leader_changes"]))
+    if d.get("herding_goals"):
+        t.add_row("herding: leaders at goals (R14)", str(d["herding_goal_step"]))
+        t.add_row("herding: complete (R14)", str(d["herding_complete_step"]))
     return t
 
 

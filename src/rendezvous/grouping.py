@@ -36,6 +36,8 @@ __all__ = [
     "shortest_path_forest",
     "build_forest",
     "regenerate_forest",
+    "regenerate_groups",
+    "elect_leader",
     "children_lists",
 ]
 
@@ -225,6 +227,137 @@ def regenerate_forest(
     new_root, _ = nearest_leader(g, leaders, active)
     root = np.where(cut, new_root, first.root)
     return shortest_path_forest(g, leaders, root)
+
+
+def regenerate_groups(
+    graph: sp.spmatrix,
+    leaders,
+    root: np.ndarray,
+    parent: np.ndarray,
+    active: np.ndarray,
+    affected,
+) -> tuple[Forest, np.ndarray]:
+    """Regenerate only the affected groups' trees after a topology change (R12, R18).
+
+    Unlike :func:`regenerate_forest`, the trees of groups the change did not touch are
+    kept as they are (with the hand-overs made so far).
+
+    Parameters
+    ----------
+    graph : (N, N) sparse matrix
+    leaders : (M',) int array
+        The current (active) leaders.
+    root, parent : (N,) int arrays
+        The current groups and trees; ``root = -1`` marks a robot without a group
+        (orphan, reconnected robot, member of a dissolved group).
+    active : (N,) bool array
+        Robots in the graph.
+    affected : iterable of int
+        Leaders whose groups changed; their trees are rebuilt from the current graph
+        restricted to the group's active robots.
+
+    Returns
+    -------
+    forest : Forest
+        ``root`` and ``parent`` after regeneration; ``distance`` is the new tree distance
+        for regenerated robots and NaN for robots of untouched groups.
+    regrouped : (N,) bool array
+        Robots that were re-grouped by Eq. (2) on the current graph (R18): robots their
+        own leader no longer reaches inside the group, and active robots without a
+        group.  Those that reach no leader end with ``root = -1`` (orphans).
+
+    Notes
+    -----
+    A group that receives re-grouped robots is regenerated too.  A re-grouped robot
+    whose shortest path to its new leader leaves the new group stays an orphan until
+    the next topology change (the trees live inside the groups, Sec. IV-B).
+
+    Examples
+    --------
+    A path 0-1-2-3 with leader 0; robot 1 fails, so 2 and 3 reach no leader.
+
+    >>> from rendezvous.graph import disk_graph
+    >>> q = np.array([[0.0, 0], [0.5, 0], [1.0, 0], [1.5, 0]])
+    >>> g = disk_graph(q, 0.6)
+    >>> f = build_forest(g, [0])
+    >>> act = np.array([True, False, True, True])
+    >>> new, regrouped = regenerate_groups(g, [0], f.root, f.parent, act, [0])
+    >>> new.root.tolist(), new.parent.tolist(), regrouped.tolist()
+    ([0, -1, -1, -1], [-1, -1, -1, -1], [False, False, True, True])
+    """
+    active = np.asarray(active, dtype=bool)
+    leaders = np.asarray(leaders, dtype=np.intp).reshape(-1)
+    n = graph.shape[0]
+    g = _restrict(graph, active)
+    is_leader = np.zeros(n, dtype=bool)
+    is_leader[leaders] = True
+    root = np.where(active, np.asarray(root, dtype=np.intp), -1)
+    # a robot whose leader is gone has no group
+    root = np.where(np.isin(root, leaders), root, -1)
+    root[leaders] = leaders
+    parent = np.where(active & (root >= 0), np.asarray(parent, dtype=np.intp), -1)
+    parent[leaders] = -1
+    distance = np.full(n, np.nan)
+    distance[leaders] = 0.0
+    aff = np.intersect1d(np.asarray(list(affected), dtype=np.intp), leaders)
+    loose = active & ~is_leader & (root < 0)
+    cut = np.zeros(n, dtype=bool)
+    if aff.size:
+        members = np.isin(root, aff)
+        f1 = shortest_path_forest(g, aff, np.where(members, root, -1))
+        parent = np.where(members, f1.parent, parent)
+        distance = np.where(members, f1.distance, distance)
+        cut = members & (f1.root < 0)
+        root = np.where(cut, -1, root)
+    need = cut | loose
+    if need.any():
+        new_root, _ = nearest_leader(g, leaders, active)
+        target = np.where(need, new_root, -1)
+        recv = np.unique(target[target >= 0])
+        if recv.size:
+            root = np.where(need, new_root, root)
+            members = np.isin(root, recv)
+            f2 = shortest_path_forest(g, recv, np.where(members, root, -1))
+            parent = np.where(members, f2.parent, parent)
+            distance = np.where(members, f2.distance, distance)
+            root = np.where(members, f2.root, root)
+        parent = np.where(root >= 0, parent, -1)
+    distance = np.where(root >= 0, distance, np.inf)
+    forest = Forest(leaders=leaders, root=root.astype(np.intp), parent=parent.astype(np.intp),
+                    distance=distance)
+    return forest, need
+
+
+def elect_leader(graph: sp.spmatrix, members, active: np.ndarray | None = None) -> int:
+    """A new leader for a group that lost its own: Eq. (9) with ``M = 1`` inside the group.
+
+    Among the group's active ``members``, take the largest connected component of their
+    induced sub-graph (ties: the one with the smallest robot id) and return its member
+    with the smallest eccentricity (largest shortest-path distance to another member);
+    ties go to the smallest id (R22's first-in-order rule).  ``-1`` when no member is
+    left.
+
+    Examples
+    --------
+    >>> from rendezvous.graph import disk_graph
+    >>> g = disk_graph(np.array([[0.0, 0], [0.5, 0], [1.0, 0], [1.5, 0], [2.0, 0]]), 0.6)
+    >>> elect_leader(g, [1, 2, 3, 4])
+    2
+    """
+    members = np.asarray(members, dtype=np.intp).reshape(-1)
+    if active is not None:
+        members = members[np.asarray(active, dtype=bool)[members]]
+    if members.size == 0:
+        return -1
+    members = np.sort(members)
+    sub = sp.csr_matrix(graph)[members][:, members]
+    ncomp, labels = csgraph.connected_components(sub, directed=False)
+    sizes = np.bincount(labels)
+    best = int(np.flatnonzero(sizes == sizes.max())[0])  # labels follow the first member
+    comp = np.flatnonzero(labels == best)
+    d = csgraph.dijkstra(sub[comp][:, comp], directed=False)
+    ecc = d.max(axis=1) if d.size else np.zeros(1)
+    return int(members[comp[int(np.argmin(ecc))]])
 
 
 def children_lists(parent: np.ndarray) -> list[np.ndarray]:

@@ -23,6 +23,7 @@ __all__ = [
     "stop_step",
     "path_lengths",
     "group_connectivity",
+    "group_connectivity_segments",
     "theorem3_ratio",
 ]
 
@@ -146,3 +147,45 @@ def _connectivity_sparse(q, root, leaders, r, obstacles):
     bad_per_root = np.zeros(n, dtype=bool)
     bad_per_root[root[bad]] = True
     return ~bad_per_root[leaders]
+
+
+def group_connectivity_segments(
+    trajectory: np.ndarray,
+    segments,
+    sensing_range: float,
+    obstacles=None,
+    dense_limit: int = 400,
+) -> np.ndarray:
+    """:func:`group_connectivity` following group membership over time (R12, R13).
+
+    Parameters
+    ----------
+    trajectory : (K+1, N, 2) float array
+    segments : sequence of ``(k_start, root, leaders)``
+        Membership in force from step ``k_start`` (the first one at 0) to the next
+        segment: ``root`` (N,) the leader of each robot (``-1``: no group, e.g. faulty or
+        orphan), ``leaders`` (M,) the leader of each group (``-1``: dissolved).
+
+    Returns
+    -------
+    (K+1, M) bool array
+        Column ``m`` is group ``m`` whoever leads it; a dissolved group counts as
+        connected.
+    """
+    traj = np.asarray(trajectory, dtype=float)
+    t_count = traj.shape[0]
+    m = len(segments[0][2])
+    out = np.ones((t_count, m), dtype=bool)
+    for i, (k0, root, leaders) in enumerate(segments):  # loop over segments (events)
+        k1 = segments[i + 1][0] if i + 1 < len(segments) else t_count
+        k0, k1 = min(int(k0), t_count), min(int(k1), t_count)
+        if k1 <= k0:
+            continue
+        leaders = np.asarray(leaders)
+        alive = np.flatnonzero(leaders >= 0)
+        if alive.size:
+            out[k0:k1, alive] = group_connectivity(
+                traj[k0:k1], np.asarray(root), leaders[alive], sensing_range, obstacles,
+                dense_limit,
+            )
+    return out

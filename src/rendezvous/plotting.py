@@ -2,7 +2,11 @@
 
 * :func:`plot_trajectories` – trajectories coloured by group with the initial trees drawn
   (the paper's Fig. 4 style);
-* :func:`plot_convergence` – ``L(k)`` (Eq. 13) of one or more runs (Fig. 5 style).
+* :func:`plot_convergence` – ``L(k)`` (Eq. 13) of one or more runs (Fig. 5 style);
+* :func:`plot_fault_trajectories` – trajectories with the faulty robots marked (Fig. 6);
+* :func:`plot_fault_convergence` – ``L(k)`` over counted robots with the events marked
+  (Fig. 7);
+* :func:`plot_snapshots` – herding runs at several steps, goals as stars (Fig. 8).
 """
 
 from __future__ import annotations
@@ -11,7 +15,14 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["plot_trajectories", "plot_convergence", "save_figures"]
+__all__ = [
+    "plot_trajectories",
+    "plot_convergence",
+    "plot_fault_trajectories",
+    "plot_fault_convergence",
+    "plot_snapshots",
+    "save_figures",
+]
 
 
 def _plt():
@@ -83,6 +94,114 @@ def plot_convergence(results, labels=None, ax=None, log: bool = False):
     return ax
 
 
+def _fault_steps(result):
+    """``{robot: (kind, step)}`` of the first fault of each robot, and reconnections."""
+    faults, back = {}, {}
+    for e in result.events:
+        if e["kind"] in ("mobility_fault", "comm_fault"):
+            faults.setdefault(e["robot"], (e["kind"], e["step"]))
+        elif e["kind"] == "reconnect":
+            back[e["robot"]] = e["step"]
+    return faults, back
+
+
+def plot_fault_trajectories(result, ax=None, title: str | None = None):
+    """Fig. 6 style: trajectories by initial group; mobility faults (red, dashed after
+    the fault, x where it began), communication faults (square where the robot was cut
+    off; a triangle where it reconnected), orphans (grey ring)."""
+    plt = _plt()
+    ax = plot_trajectories(result, ax=ax, title=title)
+    traj = result.trajectory
+    faults, back = _fault_steps(result)
+    for r, (kind, k) in faults.items():
+        k0 = min(k - 1, result.steps)
+        where = traj[k0, r] if traj is not None else result.final_positions[r]
+        if kind == "mobility_fault":
+            if traj is not None:
+                ax.plot(traj[k0:, r, 0], traj[k0:, r, 1], color="red", lw=1.0, ls="--")
+            ax.scatter(*where, marker="x", color="red", s=70, zorder=5)
+        else:
+            ax.scatter(*where, marker="s", facecolors="none", edgecolors="red", s=70, zorder=5)
+            if r in back and traj is not None:
+                ax.scatter(*traj[min(back[r] - 1, result.steps), r], marker="^", color="red",
+                           s=50, zorder=5)
+        ax.annotate(f"{r}", where, textcoords="offset points", xytext=(6, -10), fontsize=8,
+                    color="red")
+    orphans = getattr(result, "final_orphans", [])
+    if orphans:
+        q = result.final_positions[orphans]
+        ax.scatter(q[:, 0], q[:, 1], facecolors="none", edgecolors="0.4", s=120, lw=1.5,
+                   zorder=5)
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], color="red", marker="x", ls="--", label="mobility fault"),
+               Line2D([], [], color="red", marker="s", mfc="none", ls="", label="comm. fault"),
+               Line2D([], [], color="red", marker="^", ls="", label="reconnected")]
+    ax.legend(handles=handles, loc="best", fontsize=7)
+    return ax
+
+
+def plot_fault_convergence(result, ax=None, log: bool = False):
+    """Fig. 7 style: ``L(k)`` over the counted (non-faulty) robots, events marked."""
+    plt = _plt()
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6, 3.8))
+    ax.plot(np.arange(result.steps + 1), result.lyapunov, color="C0", label="L (counted robots)")
+    seen = set()
+    text: dict[int, list[str]] = {}
+    for e in result.events:
+        lab = e["kind"]
+        ax.axvline(e["step"], color="C3" if "fault" in lab else "C2", ls=":", lw=1,
+                   label=None if lab in seen else lab)
+        seen.add(lab)
+        text.setdefault(e["step"], []).append(f"{lab.split('_')[0]} {e.get('robot', '')}".strip())
+    for step, parts in text.items():
+        ax.annotate(", ".join(parts), (step, ax.get_ylim()[1]), rotation=90, fontsize=7,
+                    va="top", ha="right", color="0.3")
+    ax.set_xlabel("iteration k")
+    ax.set_ylabel("L (m), Eq. 13")
+    if log:
+        ax.set_yscale("log")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    return ax
+
+
+def plot_snapshots(results, steps=(100, 200, 300), axes=None, labels=None):
+    """Fig. 8 style: one row per result, one panel per step ``t`` (trajectories up to
+    ``t``, initial positions hollow, leaders solid, goals as stars)."""
+    plt = _plt()
+    results = list(results)
+    if axes is None:
+        _, axes = plt.subplots(len(results), len(steps), figsize=(3.6 * len(steps),
+                               3.6 * len(results)), squeeze=False)
+    axes = np.atleast_2d(axes)
+    for row, r in enumerate(results):
+        colors = _colors(len(r.leaders))
+        group_of = {int(d): i for i, d in enumerate(r.leaders)}
+        col = [colors[group_of.get(int(x), 0)] if x >= 0 else (0.5, 0.5, 0.5, 1) for x in r.root]
+        q0 = r.initial_positions
+        for c, t in enumerate(steps):
+            ax = axes[row, c]
+            t_end = min(int(t), r.steps)
+            if r.trajectory is not None:
+                tr = r.trajectory[: t_end + 1]
+                for i in range(r.n_robots):
+                    ax.plot(tr[:, i, 0], tr[:, i, 1], color=col[i], lw=0.8)
+                now = tr[-1]
+                ax.scatter(now[:, 0], now[:, 1], c=col, s=12, zorder=3)
+            ax.scatter(q0[:, 0], q0[:, 1], facecolors="none", edgecolors=col, s=25, lw=0.8)
+            ax.scatter(q0[r.leaders, 0], q0[r.leaders, 1], c=[colors[i] for i in
+                       range(len(r.leaders))], s=70, edgecolors="k", zorder=4)
+            for i, g in enumerate(r.herding_goals or []):
+                if g is not None:
+                    ax.scatter(*g, marker="*", s=180, color=colors[i], edgecolors="k", zorder=5)
+            ax.set_aspect("equal")
+            lab = labels[row] if labels else r.config.get("name", "")
+            ax.set_title(f"{lab}: t = {t}" + ("" if t <= r.steps else " (ended)"), fontsize=9)
+    return axes
+
+
 def save_figure(fig, path) -> None:
     """Save atomically (temporary file, then rename)."""
     import os
@@ -114,4 +233,20 @@ def save_figures(result, directory) -> list[Path]:
     save_figure(fig, d / "convergence.png")
     plt.close(fig)
     out.append(d / "convergence.png")
+    if getattr(result, "events", None) and any(e["kind"] != "herding_start" for e in result.events):
+        fig, ax = plt.subplots(figsize=(5.5, 5.5))
+        plot_fault_trajectories(result, ax=ax)
+        save_figure(fig, d / "fault_trajectories.png")
+        plt.close(fig)
+        fig, ax = plt.subplots(figsize=(6, 3.8))
+        plot_fault_convergence(result, ax=ax)
+        save_figure(fig, d / "fault_convergence.png")
+        plt.close(fig)
+        out += [d / "fault_trajectories.png", d / "fault_convergence.png"]
+    if getattr(result, "herding_goals", None):
+        axes = plot_snapshots([result])
+        fig = axes[0, 0].figure
+        save_figure(fig, d / "snapshots.png")
+        plt.close(fig)
+        out.append(d / "snapshots.png")
     return out

@@ -17,7 +17,7 @@ import numpy as np
 
 from . import __version__
 from .io import atomic_savez, atomic_write_json, atomic_write_text
-from .metrics import d_sum, group_connectivity, theorem3_ratio
+from .metrics import d_sum, group_connectivity, group_connectivity_segments, theorem3_ratio
 
 __all__ = ["RunResult"]
 
@@ -41,10 +41,34 @@ _ARRAYS = (
     "handover_new",
     "group_connected",
 )
+    "final_root",
+    "counted_path_length",
+    "regen_k",
+    "regen_robot",
+    "regen_old",
+    "regen_new",
+    "regroup_k",
+    "regroup_robot",
+    "regroup_old",
+    "regroup_new",
 
 
 @dataclass(frozen=True, eq=False)
 class RunResult:
+def _log_arrays(log):
+    """Concatenate a ``[(k, robots, old, new), ...]`` log into four int arrays."""
+    if not log:
+        e = np.empty(0, dtype=np.intp)
+        return e, e, e, e
+    k = np.concatenate([np.full(r.size, kk) for kk, r, _, _ in log])
+    return tuple(
+        np.asarray(a, dtype=np.intp)
+        for a in (k, np.concatenate([r for _, r, _, _ in log]),
+                  np.concatenate([o for _, _, o, _ in log]),
+                  np.concatenate([n for _, _, _, n in log]))
+    )
+
+
     """Everything a run produced.
 
     Arrays are indexed by step ``k = 0..K`` (``K = k_stop`` or ``k_max``) and robot.
@@ -67,6 +91,18 @@ class RunResult:
         Eq. (15); ``None`` when the run was truncated at ``k_max``.
     """
 
+    events, regenerations, leader_changes, orphan_intervals : lists of dicts
+        Every event applied (R15-R17), every topology change with its Algorithm 1
+        figures and regenerated trees (R12), every leader change, every orphan spell
+        (R18).  ``regen_*`` / ``regroup_*`` arrays log the parents and groups each
+        regeneration changed (step, robot, old, new).
+    counted_path_length : (N,) float array or None
+        Distance travelled while counted in ``L`` and the stop (Eq. 14 under faults);
+        ``None`` in runs without events (then ``path_length`` of the counted robots).
+    algorithm1 : dict or None
+        Algorithm 1 figures on ``A(0)`` (R20).
+    herding_goal_step, herding_complete_step : int or None
+        R14's two completion figures.
     n_robots: int
     dt: float
     sensing_range: float
@@ -109,6 +145,28 @@ class RunResult:
         if sim.handovers:
             hk = np.concatenate([np.full(r.size, k) for k, r, _, _ in sim.handovers])
             hr = np.concatenate([r for _, r, _, _ in sim.handovers])
+    final_root: np.ndarray | None = None
+    counted_path_length: np.ndarray | None = None
+    regen_k: np.ndarray | None = None
+    regen_robot: np.ndarray | None = None
+    regen_old: np.ndarray | None = None
+    regen_new: np.ndarray | None = None
+    regroup_k: np.ndarray | None = None
+    regroup_robot: np.ndarray | None = None
+    regroup_old: np.ndarray | None = None
+    regroup_new: np.ndarray | None = None
+    events: list = field(default_factory=list)
+    regenerations: list = field(default_factory=list)
+    leader_changes: list = field(default_factory=list)
+    orphan_intervals: list = field(default_factory=list)
+    final_orphans: list = field(default_factory=list)
+    mobility_faulty: list = field(default_factory=list)
+    disconnected: list = field(default_factory=list)
+    final_leaders: list | None = None
+    algorithm1: dict | None = None
+    herding_goals: list | None = None
+    herding_goal_step: int | None = None
+    herding_complete_step: int | None = None
             ho = np.concatenate([o for _, _, o, _ in sim.handovers])
             hn = np.concatenate([n for _, _, _, n in sim.handovers])
         else:
@@ -116,7 +174,10 @@ class RunResult:
         forest = sim.forest
         connected = None
         if traj is not None:
-            connected = group_connectivity(traj, forest.root, forest.leaders, sim.sensing_range)
+            if membership is not None and len(membership) > 1:
+                connected = group_connectivity_segments(traj, membership, sim.sensing_range)
+            else:
+                connected = group_connectivity(traj, forest.root, forest.leaders, sim.sensing_range)
         counted = sim._counted.copy()
         return cls(
             n_robots=int(sim.q0.shape[0]),
@@ -128,11 +189,42 @@ class RunResult:
             steps=int(k_end),
             k_stop=sim.k_stop,
             converged=bool(sim.terminated),
+        membership = getattr(sim, "membership", None)
             truncated=bool(sim.truncated),
             initial_positions=sim.q0.copy(),
             final_positions=sim.q.copy(),
             trajectory=traj,
             leaders=forest.leaders.copy(),
+        ev = {}
+        if hasattr(sim, "event_log"):
+            rk, rr, ro, rn = _log_arrays(sim.regen_log)
+            gk, gr, go, gn = _log_arrays(sim.regroup_log)
+            orphan_iv = list(sim.orphan_intervals) + [
+                {"robot": u, "from_step": s0, "to_step": None}
+                for u, s0 in sorted(sim._orphan_since.items())
+            ]
+            herd = sim.herding
+            ev = dict(
+                final_root=sim.root.copy(),
+                counted_path_length=None if sim.counted_path is None else sim.counted_path.copy(),
+                regen_k=rk, regen_robot=rr, regen_old=ro, regen_new=rn,
+                regroup_k=gk, regroup_robot=gr, regroup_old=go, regroup_new=gn,
+                events=list(sim.event_log),
+                regenerations=list(sim.regenerations),
+                leader_changes=list(sim.leader_changes),
+                orphan_intervals=orphan_iv,
+                final_orphans=np.flatnonzero(
+                    sim.active & ~sim.is_leader & (sim.root < 0)).tolist(),
+                mobility_faulty=np.flatnonzero(sim.mobile).tolist(),
+                disconnected=np.flatnonzero(sim.comm_down).tolist(),
+                final_leaders=[int(x) for x in sim.leaders_now],
+                algorithm1=sim.algorithm1,
+                herding_goals=None if herd is None else [
+                    None if not np.isfinite(g).all() else [float(g[0]), float(g[1])]
+                    for g in herd.goals],
+                herding_goal_step=sim.herding_goal_step,
+                herding_complete_step=sim.herding_complete_step,
+            )
             root=forest.root.copy(),
             initial_parent=forest.parent.copy(),
             final_parent=sim.parent.copy(),
@@ -156,7 +248,12 @@ class RunResult:
     # -------------------------------------------------------------------- metrics --
     @property
     def d_sum(self) -> float:
-        """Eq. (14), R5: total distance of the counted non-leaders up to ``K``."""
+        """Eq. (14), R5: total distance of the counted non-leaders up to ``K``.
+
+        Under faults (R16-R17) a robot's steps count only while it is counted.
+        """
+        if self.counted_path_length is not None:
+            return float(self.counted_path_length.sum())
         return d_sum(self.path_length, self.counted)
 
     @property
@@ -169,13 +266,34 @@ class RunResult:
         return [len(g) for g in self.groups]
 
     def parent_at(self, k: int) -> np.ndarray:
-        """The tree ``T`` in force after step ``k`` (from the hand-over log)."""
+        """The tree ``T`` in force after step ``k`` (hand-over and regeneration logs)."""
         parent = self.initial_parent.copy()
-        sel = self.handover_k <= k
-        parent[self.handover_robot[sel]] = self.handover_new[sel]
+        if self.regen_k is None or not self.regen_k.size:
+            sel = self.handover_k <= k
+            parent[self.handover_robot[sel]] = self.handover_new[sel]
+            return parent
+        # a regeneration acts at the start of its step, a hand-over at its end
+        kk = np.concatenate([self.regen_k, self.handover_k])
+        kind = np.concatenate([np.zeros(self.regen_k.size), np.ones(self.handover_k.size)])
+        robot = np.concatenate([self.regen_robot, self.handover_robot])
+        new = np.concatenate([self.regen_new, self.handover_new])
+        order = np.lexsort((kind, kk))
+        order = order[kk[order] <= k]
+        for r, p in zip(robot[order].tolist(), new[order].tolist()):  # in time order
+            parent[r] = p
         return parent
 
     def to_dict(self) -> dict[str, Any]:
+    @property
+    def orphans(self) -> list[int]:
+        """Robots that were orphans (R18) at some time in the run."""
+        return sorted({o["robot"] for o in self.orphan_intervals})
+
+    @property
+    def counted_robots(self) -> int:
+        """Robots counted in ``L`` and the stop at the end of the run."""
+        return int(np.asarray(self.counted).sum())
+
         """The stable JSON summary (see the README for every key)."""
         gc = self.group_connected
         return {
@@ -192,6 +310,14 @@ class RunResult:
             "final_max_distance_to_leader": float(self.max_distance_to_leader[-1]),
             "final_lyapunov": float(self.lyapunov[-1]),
             "group_graph_connected_every_step": None if gc is None else bool(gc.all()),
+    def root_at(self, k: int) -> np.ndarray:
+        """The group (leader) of each robot after step ``k`` (``-1``: none)."""
+        root = self.root.copy()
+        if self.regroup_k is not None and self.regroup_k.size:
+            sel = self.regroup_k <= k
+            root[self.regroup_robot[sel]] = self.regroup_new[sel]
+        return root
+
             "group_graph_connected_fraction": None if gc is None else float(gc.mean()),
             "max_parent_distance": float(np.nanmax(self.max_parent_distance)),
             "max_parent_distance_over_sensing_range": float(
@@ -221,6 +347,34 @@ class RunResult:
         }
         if self.group_connected is not None:
             data["all_groups_connected"] = self.group_connected.all(axis=1)
+            **self._event_keys(),
+        }
+
+    def _event_keys(self) -> dict[str, Any]:
+        """Keys for Algorithm 1, events, faults and herding (issue 4); stable, always set."""
+        a1 = [self.algorithm1] if self.algorithm1 else []
+        a1 += [g["algorithm1"] for g in self.regenerations if g.get("algorithm1")]
+        total = {key: int(sum(a[key] for a in a1)) for key in
+                 ("rounds_to_complete", "rounds_to_detect", "messages", "edge_records",
+                  "retransmissions")}
+        return {
+            "algorithm1": self.algorithm1,
+            "algorithm1_reruns": sum(1 for g in self.regenerations if g.get("algorithm1")),
+            "algorithm1_total": {"runs": len(a1), **total} if a1 else None,
+            "events": list(self.events),
+            "regenerations": list(self.regenerations),
+            "leader_changes": list(self.leader_changes),
+            "orphans": self.orphans,
+            "orphan_intervals": list(self.orphan_intervals),
+            "final_orphans": list(self.final_orphans),
+            "mobility_faulty": list(self.mobility_faulty),
+            "disconnected": list(self.disconnected),
+            "counted_robots": self.counted_robots,
+            "final_leaders": (self.leaders.tolist() if self.final_leaders is None
+                              else list(self.final_leaders)),
+            "herding_goals": self.herding_goals,
+            "herding_goal_step": self.herding_goal_step,
+            "herding_complete_step": self.herding_complete_step,
         return pd.DataFrame(data)
 
     # ------------------------------------------------------------------ save/load --

@@ -10,7 +10,11 @@ Each step the engine hands the controller an :class:`Observation`:
   every neighbour within ``S_R``;
 * ``parent``, ``root`` – the tree ``T(k)`` as the robots know it: robot ``u`` holds its
   own parent's id and learns ``p(p(u))`` from its parent's message (``parent[parent[u]]``);
-* ``active``, ``is_leader`` – which robots take part, which are roots.
+* ``active``, ``is_leader`` – which robots take part, which are roots;
+* ``task_velocity`` – ``None``, or an ``(N, 2)`` array in each robot's own frame: the
+  velocity a leader's own task asks for (herding, R14: ``sat(k_p (goal - q))``), zero for
+  every other robot.  The engine provides it; a tree controller gates it (Algorithm 2's
+  root branch: a root moves only while all its children are within ``SSR``).
 
 It returns a :class:`Command`: ``velocity`` (N, 2) in local frames and, for tree
 controllers, ``new_parent`` (the tree ``T(k+1)`` after hand-overs) or ``None``.  The
@@ -62,6 +66,7 @@ class Command(NamedTuple):
     new_parent: np.ndarray | None = None
 
 
+    task_velocity: np.ndarray | None = None
 def row_norm(v: np.ndarray) -> np.ndarray:
     """Euclidean norm of each row of an ``(E, 2)`` array (fast for small and large E)."""
     x = v[:, 0]
@@ -80,10 +85,29 @@ def saturate(v: np.ndarray, max_speed: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 class Controller:
-    """Base class: subclasses set ``name`` and implement :meth:`step`.
+    """Base class of every controller: subclass it, set ``name``, implement :meth:`step`.
 
-    ``uses_tree`` tells the engine whether the controller tracks the shortest-path trees
-    (then its ``new_parent`` is the tree of the next step).
+    The contract (docs/controllers.md walks through an example):
+
+    * ``__init__`` takes the controller's parameters as keyword arguments with defaults
+      where sensible; they come from the scenario file's ``controller`` section, whose
+      keys are checked against this signature (an unknown key is an error).  Raise
+      ``ValueError`` for a bad value: the user sees one line naming the controller.
+    * :meth:`reset` is called once per run, before step 1, with the :class:`Problem` and
+      the run's generator (use it, never a global one, so a run is reproducible from
+      its seed).  Create per-run state here; call ``super().reset``.
+    * :meth:`step` is called once per step with an :class:`Observation` and returns a
+      :class:`Command`.  It must be vectorized over robots (numpy over all robots at
+      once, no Python loop over robots), read the world only through ``obs.sensor``
+      (relative measurements in each robot's own frame: never world positions), give
+      velocities in each robot's own frame, and give leaders ``v = 0`` unless it
+      implements a leader's own task.  It need not bound speeds: the engine saturates
+      every robot to ``S_m`` (R2).  Treat the observation's arrays as read-only.
+
+    ``name`` labels results.  ``uses_tree`` tells the engine whether the controller
+    tracks the shortest-path trees (then its ``new_parent`` is the tree of the next
+    step).  Select a controller in a scenario by registered name
+    (:data:`rendezvous.controllers.REGISTRY`) or import path ``package.module:Class``.
     """
 
     name: ClassVar[str] = "controller"
@@ -96,3 +120,5 @@ class Controller:
 
     def step(self, obs: Observation) -> Command:  # pragma: no cover - abstract
         raise NotImplementedError
+        """Velocities (N, 2) in the robots' frames for step ``obs.k`` (and, for tree
+        controllers, the next tree)."""

@@ -15,7 +15,7 @@ References
 ----------
 Algorithm 2 and Eq. (4); SEMANTICS R2 (speed bound), R3 (gain), R7 (synchronous
 update), R8 (blocking, ``>``), R9 (re-parenting, strict ``<``, never past a root), R10
-(roots), R13.
+(roots), R13, R14 (herding: the engine's ``task_velocity``, gated by the root branch).
 """
 
 from __future__ import annotations
@@ -92,6 +92,11 @@ class Hierarchical(Controller):
             speed = np.minimum(p.max_speed, dist / p.dt)
             factor = go * (speed / np.maximum(dist, 1e-300))
         v = rel * factor[:, None]
+        task = obs.task_velocity
+        if task is not None:
+            # Algorithm 2, root branch (R14): a root's own task velocity (herding) applies
+            # only while every child is within SSR; other robots get zero from the engine
+            v = v + task * (~has & ~blocked)[:, None]
         # R9: hand over within eps, unless the parent is a root (T(k) is read, R7)
         hand = go & has_grand & (dist < p.merge_radius)
         new_parent = None
@@ -125,6 +130,8 @@ class Hierarchical(Controller):
         go = has & ~blocked
         hold = met & ~has_grand  # met a root parent: nothing left to do
         v = bearing * ((go & ~hold) * p.max_speed)[:, None]
+        if obs.task_velocity is not None:  # a root's own task (herding), gated as above
+            v = v + obs.task_velocity * (~has & ~blocked)[:, None]
         hand = go & has_grand & met
         new_parent = None
         if hand.any():

@@ -41,6 +41,10 @@ __all__ = [
     "SensingConfig",
     "OutputConfig",
     "parse_scenario",
+    "EventConfig",
+    "HerdingConfig",
+    "FaultsConfig",
+    "Algorithm1Config",
     "format_validation_error",
 ]
 
@@ -198,6 +202,88 @@ class OutputConfig(_Strict):
 
 class Scenario(_Strict):
     name: str = "scenario"
+EVENT_KINDS = ("mobility_fault", "comm_fault", "reconnect", "link_failure", "link_recovery",
+               "herding_start")
+
+
+class EventConfig(_Strict):
+    """One scheduled event (R15: an event at ``t`` acts from step ``t + 1``).
+
+    ``kind``: ``mobility_fault`` (R16), ``comm_fault`` / ``reconnect`` (R17),
+    ``link_failure`` / ``link_recovery`` (``link: [i, j]``), ``herding_start`` (R14,
+    optional ``leaders: [..]``, default every leader with a goal).  Robot events name
+    ``robot`` (an id, or ``random``: a seeded pick among non-leaders, resolved when the
+    run is set up) or ``robot_of`` (the ``label`` of an earlier robot event).
+    """
+
+    t: int = Field(ge=0, description="scheduled step; acts from t + 1 (R15)")
+    kind: Literal[EVENT_KINDS]  # type: ignore[valid-type]
+    robot: int | Literal["random"] | None = None
+    robot_of: str | None = None
+    link: tuple[int, int] | None = None
+    leaders: list[int] | None = None
+    label: str | None = None
+
+    @model_validator(mode="after")
+    def _fields_of_kind(self):
+        robot_kind = self.kind in ("mobility_fault", "comm_fault", "reconnect")
+        if robot_kind:
+            if (self.robot is None) == (self.robot_of is None):
+                raise ValueError(f"a {self.kind} event needs exactly one of 'robot' or 'robot_of'")
+            if self.kind == "reconnect" and self.robot == "random":
+                raise ValueError("a reconnect event cannot pick a random robot: use robot_of")
+        elif self.robot is not None or self.robot_of is not None:
+            raise ValueError(f"'robot' is not read by a {self.kind} event")
+        if self.kind in ("link_failure", "link_recovery"):
+            if self.link is None:
+                raise ValueError(f"a {self.kind} event needs 'link: [i, j]'")
+            if self.link[0] == self.link[1]:
+                raise ValueError(f"a link joins two different robots, got {list(self.link)}")
+        elif self.link is not None:
+            raise ValueError(f"'link' is not read by a {self.kind} event")
+        if self.leaders is not None and self.kind != "herding_start":
+            raise ValueError(f"'leaders' is only read by herding_start, not {self.kind}")
+        if self.label is not None and not robot_kind:
+            raise ValueError("'label' names the robot of a robot event")
+        return self
+
+
+class HerdingConfig(_Strict):
+    """Herding (R14): a goal per leader, in the order of the leaders, and a start step.
+
+    ``goals``: one ``[x, y]`` (or ``null``: no goal) per leader.  ``assign``: ``ordered``
+    (goal ``m`` to leader ``m``) or ``nearest`` (the assignment of goals to leaders with
+    the smallest total straight-line distance; useful with leaders from Algorithm 3).
+    ``start``: the first step a herding leader moves (R14's ``t0``, ``k >= t0``); the same
+    as an event ``{t: start - 1, kind: herding_start}`` (R15).  ``gain``: ``k_p``.
+    """
+
+    goals: list[tuple[float, float] | None]
+    start: int | None = Field(1, ge=1)
+    gain: float = Field(1.0, gt=0.0)
+    assign: Literal["ordered", "nearest"] = "ordered"
+
+
+class FaultsConfig(_Strict):
+    """``leader_policy``: faults on leaders are ``off`` (the paper, default); ``elect``: the
+    group elects a new leader by Eq. (9) inside the group; ``merge``: its members join
+    the nearest group by Eq. (2)."""
+
+    leader_policy: Literal["off", "elect", "merge"] = "off"
+
+
+class Algorithm1Config(_Strict):
+    """Algorithm 1 (message passing) on ``A(0)`` and on every topology change.
+
+    ``enabled``: ``auto`` runs it up to ``max_robots`` robots.  ``loss_probability``:
+    each message lost with this probability (seeded), retransmitted until acknowledged.
+    """
+
+    enabled: bool | Literal["auto"] = "auto"
+    max_robots: int = Field(5000, ge=1)
+    loss_probability: float = Field(0.0, ge=0.0, lt=1.0)
+
+
     description: str = ""
     seed: int = Field(0, ge=0)
     arena: ArenaConfig = ArenaConfig()
@@ -231,6 +317,55 @@ def _model_at(loc: tuple) -> type[BaseModel] | None:
     model: type[BaseModel] | None = Scenario
     for part in loc:
         if model is None or not isinstance(part, str):
+    events: list[EventConfig] = []
+    herding: HerdingConfig | None = None
+    faults: FaultsConfig = FaultsConfig()
+    algorithm1: Algorithm1Config = Algorithm1Config()
+
+    @model_validator(mode="after")
+    def _events_fit(self):
+        n = self.robots.count
+        if n is None and self.robots.deployment.kind == "explicit":
+            n = len(self.robots.deployment.positions)
+        labels = set()
+        for i, ev in enumerate(self.events):
+            where = f"events[{i}] ({ev.kind} at t = {ev.t})"
+            if ev.t >= self.k_max:
+                raise ValueError(
+                    f"{where} acts from step {ev.t + 1} (R15), beyond k_max = {self.k_max}"
+                )
+            ids = [ev.robot] if isinstance(ev.robot, int) else []
+            ids += list(ev.link or ())
+            for r in ids:
+                if r < 0 or (n is not None and r >= n):
+                    top = f"0..{n - 1}" if n is not None else "from 0"
+                    raise ValueError(f"{where}: robot {r} does not exist: robots are numbered {top}")
+            if ev.robot_of is not None and ev.robot_of not in labels:
+                raise ValueError(
+                    f"{where}: robot_of {ev.robot_of!r} is not the label of an earlier event"
+                )
+            if ev.label is not None:
+                if ev.label in labels:
+                    raise ValueError(f"{where}: label {ev.label!r} is used twice")
+                labels.add(ev.label)
+            if ev.kind == "herding_start" and self.herding is None:
+                raise ValueError(f"{where}: herding_start needs a 'herding' section with goals")
+        if self.herding is not None:
+            h = self.herding
+            m = len(self.leaders.ids) if self.leaders.ids is not None else self.leaders.count
+            if len(h.goals) != m:
+                raise ValueError(f"herding.goals has {len(h.goals)} entries but there are {m} leaders")
+            if all(g is None for g in h.goals):
+                raise ValueError("herding.goals: at least one leader needs a goal")
+            (x0, x1), (y0, y1) = self.arena.x, self.arena.y
+            for i, g in enumerate(h.goals):
+                if g is not None and not (x0 <= g[0] <= x1 and y0 <= g[1] <= y1):
+                    raise ValueError(f"herding.goals[{i}] {list(g)} is outside the arena")
+            if h.start is not None and h.start > self.k_max:
+                raise ValueError(f"herding.start {h.start} is beyond k_max = {self.k_max}")
+            if h.start is None and not any(e.kind == "herding_start" for e in self.events):
+                raise ValueError("herding needs 'start' or a herding_start event")
+        return self
             return model if isinstance(part, int) else None
         model = _field_model(model, part)
     return model

@@ -9,22 +9,34 @@ Step ``k`` (``k = 1..k_max``) maps ``q(k-1)`` to ``q(k)``.  After the update the
 checks the stop condition (Eq. 15, R4) and records ``L`` (Eq. 13, R6), the largest
 robot-to-parent distance (R13) and each robot's path length (Eq. 14, Theorem 3).
 
+Events (:mod:`rendezvous.sim.events`) are applied here, at the start of their step (R15),
+never inside a controller.  Their steps are precomputed, so a step with no event due
+costs one integer comparison.  A topology change (fault, reconnection, link event)
+re-runs Algorithm 1 on the new graph (its rounds and messages are logged) and
+regenerates the affected trees (R12, :func:`rendezvous.grouping.regenerate_groups`);
+robots cut off from every leader are orphans (R18).  Herding leaders (R14) get their
+task velocity through :attr:`Observation.task_velocity`; the controller gates it.
+
 References
 ----------
 SEMANTICS R1 (time), R2 (speed bound for every robot), R4 (stop), R5 (D_sum), R6 (L),
-R7 (synchronous update), R13 (connectivity figures).
+R7 (synchronous update), R12 (regeneration), R13 (connectivity figures), R14 (herding),
+R15-R18 (events, faults, orphans), R20 (Algorithm 1 figures).
 """
 
 from __future__ import annotations
 
 import time
+from collections import defaultdict
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
 
-from ..controllers.base import Controller, Observation, Problem, saturate
+from ..controllers.base import Controller, Observation, Problem, row_norm, saturate
 from ..dynamics import SingleIntegrator
-from ..grouping import Forest
+from ..grouping import Forest, elect_leader, regenerate_groups
+from .events import EventSchedule, Herding, wander_velocity
 from ..sensing import Frames, SensingModel, make_sensor
 
 __all__ = ["Simulation", "StepInfo"]
@@ -62,6 +74,20 @@ class Simulation:
         the run's generator.
     """
 
+    events : EventSchedule, optional
+        Faults, reconnections, link events and herding starts (R14-R18), applied at the
+        start of step ``t + 1`` (R15).  A run cannot stop before the last one (R17).
+    herding : Herding, optional
+        Goals ``(M, 2)`` per group and the gain ``k_p`` (R14); herding begins with a
+        ``herding_start`` event.  A herding run stops when, in addition to Eq. (15),
+        every herding leader is within ``eps`` of its goal.
+    arena : ((x0, x1), (y0, y1)), optional
+        Walls that keep mobility-faulty robots inside (R16).
+    algorithm1 : bool
+        Run Algorithm 1 (:func:`rendezvous.distributed.build_global_graph`) on ``A(0)``
+        and again on every topology change, and log its figures (R20).
+    loss_probability : float
+        Message loss of those Algorithm 1 runs (seeded from the run's generator).
     def __init__(
         self,
         positions: np.ndarray,
@@ -81,6 +107,11 @@ class Simulation:
     ):
         if record not in ("full", "summary"):
             raise ValueError("record must be 'full' or 'summary'")
+        events: EventSchedule | None = None,
+        herding: Herding | None = None,
+        arena=None,
+        algorithm1: bool = False,
+        loss_probability: float = 0.0,
         self.q0 = np.array(positions, dtype=float, copy=True)
         self.forest = forest
         self.controller = controller
@@ -98,6 +129,15 @@ class Simulation:
         self.reset()
 
     # ------------------------------------------------------------------ life cycle --
+        self.events = events if events is not None else EventSchedule()
+        self.herding = herding
+        if herding is not None and herding.goals.shape != (forest.leaders.size, 2):
+            raise ValueError(
+                f"herding goals must be ({forest.leaders.size}, 2), one row per group"
+            )
+        self.arena = None if arena is None else np.asarray(arena, dtype=float).reshape(2, 2)
+        self.use_algorithm1 = bool(algorithm1)
+        self.loss_probability = float(loss_probability)
     def reset(self) -> None:
         """Back to ``k = 0`` with a fresh generator from ``seed``."""
         n = self.q0.shape[0]
@@ -139,14 +179,63 @@ class Simulation:
 
     def _refresh_masks(self) -> None:
         # robots that count in L, D_sum and the stop: active, non-leader, with a leader
+        self._reset_events()
         self._counted = self.active & ~self.is_leader & (self.root >= 0)
         self._counted_idx = np.flatnonzero(self._counted)
+    def _reset_events(self) -> None:
+        n = self.q0.shape[0]
+        m = self.forest.leaders.size
+        self.leaders_now = self.forest.leaders.copy()  # per group; -1: dissolved
+        self.mobile = np.zeros(n, dtype=bool)
+        self.comm_down = np.zeros(n, dtype=bool)
+        self.home_group = np.full(n, -1, dtype=np.intp)
+        self.failed_links: set[tuple[int, int]] = set()
+        self._mobile_idx = np.empty(0, dtype=np.intp)
+        self._mobile_t = np.empty(0)
+        self._mobile_omega = np.empty((0, 2))
+        self._mobile_phase = np.empty((0, 2))
+        self.event_log: list[dict] = []
+        self.regenerations: list[dict] = []
+        self.leader_changes: list[dict] = []
+        self.orphan_intervals: list[dict] = []
+        self._orphan_since: dict[int, int] = {}
+        self.regen_log: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]] = []
+        self.regroup_log: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]] = []
+        self.membership: list[tuple[int, np.ndarray, np.ndarray]] = [
+            (0, self.root.copy(), self.leaders_now.copy())
+        ]
+        self.herding_on = np.zeros(m, dtype=bool)
+        self._herding_live = False
+        self._at_goal = False
+        self.herding_goal_step: int | None = None
+        self.herding_complete_step: int | None = None
+        steps = self.events.steps
+        self._event_steps = steps
+        self._event_ptr = 0
+        self._next_event = int(steps[0]) if steps.size else -1
+        self._stop_from = self.events.last_step
+        self._plain = not len(self.events) and self.herding is None
+        # distance travelled while counted (Eq. 14 under faults, R16-R17)
+        self.counted_path = np.zeros(n) if len(self.events) else None
+        self._a1_rng = None
+        if self.use_algorithm1 and self.loss_probability > 0:
+            # a fixed child of the run's seed: the same after every reset(), and it never
+            # shifts the stream the controller and the sensor draw from
+            ss = self.rng.bit_generator.seed_seq
+            self._a1_rng = np.random.default_rng(
+                np.random.SeedSequence(ss.entropy, spawn_key=tuple(ss.spawn_key) + (7919,))
+            )
+        self.algorithm1 = None
+        if self.use_algorithm1:
+            self.algorithm1 = self._run_algorithm1(self._current_graph())
+
         self._counted_root = self.root[self._counted_idx]
         self._any_inactive = not self.active.all()
 
     def _measure(self, k: int) -> float:
         q = self.q
         d = np.take(q, self._counted_idx, axis=0) - np.take(q, self._counted_root, axis=0)
+        self._counted_f = self._counted.astype(float)
         x = d[:, 0]
         y = d[:, 1]
         dl = np.sqrt(x * x + y * y)
@@ -172,12 +261,14 @@ class Simulation:
         sensor = self.sensor
         sensor.update(self.q)
         cmd = self.controller.step(
-            Observation(k, sensor, self.parent, self.root, self.active, self.is_leader)
+            Observation(k, sensor, self.parent, self.root, self.active, self.is_leader,
+                        self._task_velocity() if self._herding_live else None)
+        if k == self._next_event:  # precomputed event steps (R15)
+            self._apply_events(k)
         )
         v, speed = saturate(sensor.to_world(cmd.velocity), self.max_speed)  # R2
         if self._any_inactive:
-            v[~self.active] = 0.0
-            speed = np.where(self.active, speed, 0.0)
+            v, speed = self._override(k, v, speed)
         q_next = self.dynamics.step(self.q, v, self.dt, self._q_next)
         self._q_next = self.q
         self.q = q_next
@@ -186,6 +277,8 @@ class Simulation:
         if new_parent is not None:
             changed = np.flatnonzero(new_parent != self.parent)
             if changed.size:
+        if self.counted_path is not None:
+            self.counted_path += (self.dt * speed) * self._counted_f
                 self.handovers.append(
                     (k, changed, self.parent[changed], new_parent[changed].astype(np.intp))
                 )
@@ -193,7 +286,10 @@ class Simulation:
         self.k = k
         if self.trajectory is not None:
             self.trajectory[k] = q_next
-        if self._measure(k) <= self.merge_radius:  # Eq. 15 / R4
+        dmax = self._measure(k)
+        if self._herding_live:
+            self._check_herding(k, dmax)
+        if dmax <= self.merge_radius and (self._plain or self._may_stop(k)):  # Eq. 15 / R4
             self.terminated = True
             self.k_stop = k
         elif k >= self.k_max:
@@ -203,6 +299,217 @@ class Simulation:
         """Advance one step ``k -> k + 1`` (Gymnasium-style terminated / truncated)."""
         if self.terminated or self.truncated:
             raise RuntimeError("the run has ended; call reset()")
+    # ---------------------------------------------------------------------- events --
+    def _may_stop(self, k: int) -> bool:
+        # R17: never while an event is pending; R14: a herding run also needs its
+        # leaders at their goals
+        return k >= self._stop_from and (not self._herding_live or self._at_goal)
+
+    def _override(self, k: int, v: np.ndarray, speed: np.ndarray):
+        """Inactive robots stand still (R17); mobility-faulty ones wander (R16)."""
+        act = self.active
+        v[~act] = 0.0
+        speed = np.where(act, speed, 0.0)
+        idx = self._mobile_idx
+        if idx.size:
+            tau = (k - self._mobile_t - 1.0) * self.dt
+            w = wander_velocity(np.take(self.q, idx, axis=0), self._mobile_omega,
+                                self._mobile_phase, tau, self.max_speed, self.dt, self.arena)
+            v[idx] = w
+            speed[idx] = row_norm(w)
+        return v, speed
+
+    def _herding_groups(self) -> np.ndarray:
+        m = np.flatnonzero(self.herding_on)
+        return m[self.leaders_now[m] >= 0]
+
+    def _task_velocity(self) -> np.ndarray:
+        """R14: ``sat(k_p (goal - q))`` for each started herding leader, in its own frame."""
+        n = self.q.shape[0]
+        tv = np.zeros((n, 2))
+        m = self._herding_groups()
+        if not m.size:
+            return tv
+        lead = self.leaders_now[m]
+        w, _ = saturate(self.herding.gain * (self.herding.goals[m] - self.q[lead]),
+                        self.max_speed)
+        if self.frames is not None:
+            c, s = np.cos(self.frames.theta[lead]), np.sin(self.frames.theta[lead])
+            w = np.stack([c * w[:, 0] + s * w[:, 1], -s * w[:, 0] + c * w[:, 1]], axis=1)
+        tv[lead] = w
+        return tv
+
+    def _check_herding(self, k: int, dmax: float) -> None:
+        """R14's two completion figures (every herding leader, alive, with a goal)."""
+        g = self.herding.groups
+        g = g[self.leaders_now[g] >= 0]
+        d = row_norm(self.herding.goals[g] - self.q[self.leaders_now[g]])
+        self._at_goal = bool((d <= self.merge_radius).all())
+        if self._at_goal:
+            if self.herding_goal_step is None:
+                self.herding_goal_step = k
+            if self.herding_complete_step is None and dmax <= self.merge_radius:
+                self.herding_complete_step = k
+
+    def _current_graph(self) -> sp.csr_matrix:
+        """``A(k)`` of the active robots at the current positions, failed links removed."""
+        from ..graph import _csr_from_edges, disk_edges
+
+        q = self.q
+        n = q.shape[0]
+        e = disk_edges(q, self.sensing_range, getattr(self, "obstacles", None))
+        keep = self.active[e[:, 0]] & self.active[e[:, 1]]
+        if self.failed_links:
+            code = e[:, 0].astype(np.int64) * n + e[:, 1]
+            bad = np.array([i * n + j for i, j in self.failed_links], dtype=np.int64)
+            keep &= ~np.isin(code, bad)
+        e = e[keep]
+        w = row_norm(q[e[:, 0]] - q[e[:, 1]]) if len(e) else np.empty(0)
+        return _csr_from_edges(n, e, w)
+
+    def _run_algorithm1(self, graph) -> dict:
+        from ..distributed import build_global_graph
+
+        res = build_global_graph(graph, loss_probability=self.loss_probability,
+                                 seed=self._a1_rng)
+        d = res.to_dict()
+        d.pop("seed", None)
+        return d
+
+    def _group_of(self, leader: int) -> int:
+        hit = np.flatnonzero(self.leaders_now == leader)
+        return int(hit[0]) if hit.size else -1
+
+    def _apply_events(self, k: int) -> None:
+        """Apply every event acting from step ``k`` (a loop over events, not robots)."""
+        self._event_ptr += 1
+        steps = self._event_steps
+        self._next_event = int(steps[self._event_ptr]) if self._event_ptr < steps.size else -1
+        batch = self.events.at(k)
+        before = (self.root.copy(), self.parent.copy())
+        affected: set[int] = set()
+        causes = []
+        for ev in batch:
+            kind, r = ev.kind, ev.robot
+            rec = ev.to_dict()
+            if kind == "herding_start":
+                lead0 = self.forest.leaders.tolist()
+                groups = (self.herding.groups if ev.leaders is None
+                          else np.array([lead0.index(x) for x in ev.leaders]))
+                self.herding_on[groups] = True
+                self._herding_live = True
+            elif kind in ("link_failure", "link_recovery"):
+                i, j = ev.link
+                if kind == "link_failure":
+                    self.failed_links.add((i, j))
+                else:
+                    self.failed_links.discard((i, j))
+                if self.root[i] >= 0 and self.root[i] == self.root[j]:
+                    affected.add(int(self.root[i]))
+            elif kind == "reconnect":
+                if not self.comm_down[r]:  # already back (cannot happen after validation)
+                    continue
+                self.comm_down[r] = False
+                self.active[r] = True
+                m = self.home_group[r]
+                lead = int(self.leaders_now[m]) if m >= 0 else -1
+                self.root[r] = lead
+                if lead >= 0:
+                    affected.add(lead)
+            else:  # mobility_fault, comm_fault
+                if not self.active[r]:
+                    continue
+                self._deactivate(r, k, affected)
+                if kind == "mobility_fault":
+                    self.mobile[r] = True
+                    self._mobile_idx = np.append(self._mobile_idx, r).astype(np.intp)
+                    self._mobile_t = np.append(self._mobile_t, float(ev.t))
+                    self._mobile_omega = np.vstack([self._mobile_omega, ev.omega])
+                    self._mobile_phase = np.vstack([self._mobile_phase, ev.phase])
+                else:
+                    self.comm_down[r] = True
+            if ev.changes_topology:
+                causes.append(ev.index)
+            self.event_log.append(rec)
+        if causes:
+            self._regenerate(k, affected, causes, before)
+        self._refresh_masks()
+
+    def _deactivate(self, r: int, k: int, affected: set) -> None:
+        lead = int(self.root[r])
+        self.home_group[r] = self._group_of(lead) if lead >= 0 else -1
+        self.active[r] = False
+        if self.is_leader[r]:
+            self._leader_lost(r, k, affected)
+        elif lead >= 0:
+            affected.add(lead)
+
+    def _leader_lost(self, r: int, k: int, affected: set) -> None:
+        """A faulty leader: elect by Eq. (9) inside the group, or merge (policy)."""
+        m = self._group_of(r)
+        policy = self.events.leader_policy
+        members = np.flatnonzero((self.root == r) & self.active)
+        members = members[members != r]
+        new = -1
+        if policy == "elect" and members.size:
+            new = elect_leader(self._current_graph(), members)  # r is already out
+        is_leader = self.is_leader.copy()
+        is_leader[r] = False
+        self.root = self.root.copy()
+        if new >= 0:
+            is_leader[new] = True
+            self.root[members] = new
+            affected.add(new)
+        else:
+            self.root[members] = -1  # members re-grouped by Eq. (2) (R18)
+        self.root[r] = -1
+        self.is_leader = is_leader
+        self.leaders_now = self.leaders_now.copy()
+        self.leaders_now[m] = new
+        self.leader_changes.append(
+            {"step": k, "group": m, "old_leader": r, "new_leader": None if new < 0 else new,
+             "policy": policy}
+        )
+
+    def _regenerate(self, k: int, affected: set, causes: list, before) -> None:
+        """Topology changed: Algorithm 1 again, then the affected trees (R12, R18)."""
+        graph = self._current_graph()
+        a1 = self._run_algorithm1(graph) if self.use_algorithm1 else None
+        leaders = self.leaders_now[self.leaders_now >= 0]
+        old_root, old_parent = before
+        forest, regrouped = regenerate_groups(graph, leaders, self.root, self.parent,
+                                              self.active, affected)
+        root, parent = forest.root, forest.parent
+        changed = np.flatnonzero(parent != old_parent)
+        if changed.size:
+            self.regen_log.append((k, changed, old_parent[changed], parent[changed]))
+        moved = np.flatnonzero(root != old_root)
+        if moved.size:
+            self.regroup_log.append((k, moved, old_root[moved], root[moved]))
+        self.root = root
+        self.parent = parent
+        orphans = np.flatnonzero(self.active & ~self.is_leader & (root < 0))
+        for u in orphans.tolist():  # bookkeeping over the (few) orphans
+            self._orphan_since.setdefault(u, k)
+        for u in list(self._orphan_since):
+            if u not in set(orphans.tolist()):
+                self.orphan_intervals.append(
+                    {"robot": u, "from_step": self._orphan_since.pop(u), "to_step": k}
+                )
+        self.membership.append((k, root.copy(), self.leaders_now.copy()))
+        recv = np.unique(root[regrouped & (root >= 0)])
+        self.regenerations.append({
+            "step": k,
+            "events": list(causes),
+            "regenerated_groups": sorted(set(int(x) for x in affected if x in set(leaders.tolist()))
+                                         | set(int(x) for x in recv)),
+            "parents_changed": int(changed.size),
+            "regrouped": np.flatnonzero(regrouped & (root >= 0)).tolist(),
+            "orphans": orphans.tolist(),
+            "leaders": [int(x) for x in self.leaders_now],
+            "algorithm1": a1,
+        })
+
         self._advance()
         return StepInfo(self.k, self.terminated, self.truncated, float(self.lyapunov[self.k]))
 
@@ -211,11 +518,15 @@ class Simulation:
         n = self.q0.shape[0]
         hist = np.empty((self.k + 1, n), dtype=np.intp)
         hist[0] = self.forest.parent
-        events = {k: (r, new) for k, r, _, new in self.handovers}
+        # regenerations act at the start of step k, hand-overs at its end
+        changes = defaultdict(list)
+        for k, r, _, new in self.regen_log:
+            changes[k].append((r, new))
+        for k, r, _, new in self.handovers:
+            changes[k].append((r, new))
         for k in range(1, self.k + 1):  # a loop over time, outside the simulation step
             hist[k] = hist[k - 1]
-            if k in events:
-                r, new = events[k]
+            for r, new in changes.get(k, ()):
                 hist[k, r] = new
         return hist
 

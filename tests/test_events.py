@@ -1,0 +1,148 @@
+"""Events in scenario files (R15-R17): validation, timing, Algorithm 1 re-runs, logs."""
+
+import numpy as np
+import pytest
+
+import rendezvous as rv
+from rendezvous.errors import ScenarioError
+from rendezvous.metrics import group_connectivity
+from rendezvous.results import RunResult
+from rendezvous.sim.events import resolve_events
+
+from conftest import tiny_scenario
+
+LINE = [[0, 0], [0.5, 0], [1.0, 0], [1.5, 0]]  # a path: 0-1-2-3, leader 0
+
+
+def with_events(events, **kw):
+    data = tiny_scenario(**kw)
+    data["events"] = events
+    return data
+
+
+def _err(data):
+    with pytest.raises(ScenarioError) as info:
+        rv.run(data)
+    msg = str(info.value)
+    assert "\n" not in msg.strip()
+    return msg
+
+
+@pytest.mark.parametrize("event, needle", [
+    ({"t": 5, "kind": "comm_fault", "robot": 9}, "robot 9 does not exist"),
+    ({"t": 5, "kind": "mobility_fault", "robot": 0}, "robot 0 is a leader"),
+    ({"t": 3000, "kind": "comm_fault", "robot": 2}, "beyond k_max = 3000"),
+    ({"t": 5, "kind": "reconnect", "robot": 2}, "not disconnected"),
+    ({"t": 5, "kind": "reconnect", "robot_of": "x"}, "not the label of an earlier event"),
+    ({"t": 5, "kind": "link_failure", "link": [1, 1]}, "two different robots"),
+    ({"t": 5, "kind": "link_recovery", "link": [1, 2]}, "has not failed"),
+    ({"t": 5, "kind": "comm_fault"}, "exactly one of 'robot' or 'robot_of'"),
+    ({"t": 5, "kind": "herding_start"}, "needs a 'herding' section"),
+    ({"t": 5, "kind": "explode", "robot": 1}, "events.0.kind"),
+    ({"t": 5, "kind": "comm_fault", "robt": 1}, "did you mean 'robot'"),
+])
+def test_each_bad_event_has_its_own_message(event, needle):
+    assert needle in _err(with_events([event]))
+
+
+def test_second_fault_on_a_faulty_robot_is_refused():
+    ev = [{"t": 5, "kind": "comm_fault", "robot": 2}, {"t": 9, "kind": "mobility_fault", "robot": 2}]
+    assert "already has a communication fault" in _err(with_events(ev))
+
+
+def test_schedule_is_sorted_and_precomputed():
+    s = resolve_events([{"t": 50, "kind": "comm_fault", "robot": 1},
+                        {"t": 25, "kind": "mobility_fault", "robot": 2},
+                        {"t": 25, "kind": "comm_fault", "robot": 3}],
+                       n_robots=4, leaders=[0], k_max=100)
+    assert s.steps.tolist() == [26, 51] and s.last_step == 51
+    assert [e.robot for e in s.at(26)] == [2, 3]
+
+
+def test_random_robots_are_seeded_non_leaders_and_distinct():
+    st = rv.setup("scenario3", seed=3)
+    robots = [e.robot for e in st.events.events if e.kind != "reconnect"]
+    assert len(set(robots)) == 4 and not set(robots) & set(st.forest.leaders.tolist())
+    again = rv.setup("scenario3", seed=3)
+    assert [e.to_dict() for e in again.events.events] == [e.to_dict() for e in st.events.events]
+    # the reconnection refers to the robot of the labelled fault
+    assert st.events.events[-1].robot == st.events.events[3].robot
+
+
+def test_event_at_step_zero_acts_from_step_one():
+    r = rv.run(with_events([{"t": 0, "kind": "comm_fault", "robot": 3}]))
+    traj = r.trajectory
+    assert np.array_equal(traj[:, 3], np.broadcast_to(traj[0, 3], traj[:, 3].shape))
+    assert r.events[0]["step"] == 1 and r.regenerations[0]["step"] == 1
+    assert r.converged and 3 in r.to_dict()["disconnected"]
+
+
+def test_event_timing_r15():
+    r = rv.run(with_events([{"t": 10, "kind": "comm_fault", "robot": 3}]))
+    q = r.trajectory[:, 3]
+    assert not np.array_equal(q[10], q[9])  # moves in step 10
+    assert np.array_equal(q[11], q[10])     # still from step 11 (t + 1)
+
+
+def test_event_after_convergence_keeps_the_run_going():
+    plain = rv.run(tiny_scenario())
+    t = plain.k_stop + 100
+    r = rv.run(with_events([{"t": t, "kind": "mobility_fault", "robot": 2}]))
+    assert r.converged and r.k_stop >= t + 1  # R17: no stop while an event is pending
+    assert r.events[0]["step"] == t + 1
+    assert 2 in r.mobility_faulty
+
+
+def test_link_failure_and_recovery():
+    ev = [{"t": 0, "kind": "link_failure", "link": [2, 3]},
+          {"t": 40, "kind": "link_recovery", "link": [3, 2]}]
+    r = rv.run(with_events(ev))
+    first, second = r.regenerations
+    assert first["orphans"] == [3] and second["orphans"] == []
+    assert r.orphans == [3] and r.final_orphans == []
+    assert r.orphan_intervals == [{"robot": 3, "from_step": 1, "to_step": 41}]
+    assert np.array_equal(r.trajectory[40, 3], r.trajectory[0, 3])  # an orphan stands still
+    assert r.converged and r.counted_robots == 3
+
+
+def test_algorithm1_figures_initial_and_reruns_in_json():
+    r = rv.run("scenario3", seed=0)
+    d = r.to_dict()
+    a1 = d["algorithm1"]
+    assert a1["rounds_to_complete"] <= a1["hop_diameter"]
+    assert a1["rounds_to_detect"] == a1["rounds_to_complete"] + 1
+    assert d["algorithm1_reruns"] == len(d["regenerations"]) == 3
+    for g in d["regenerations"]:
+        assert g["algorithm1"]["messages"] > 0
+        assert g["algorithm1"]["rounds_to_complete"] <= g["algorithm1"]["hop_diameter"]
+    tot = d["algorithm1_total"]
+    assert tot["runs"] == 4 and tot["messages"] == a1["messages"] + sum(
+        g["algorithm1"]["messages"] for g in d["regenerations"])
+
+
+def test_fault_run_saves_loads_and_is_deterministic(tmp_path):
+    r = rv.run("scenario3", seed=1)
+    r.save(tmp_path, figures=False)
+    back = RunResult.load(tmp_path)
+    assert back.to_dict() == r.to_dict()
+    for k in (0, 25, 26, 51, 101, r.steps):
+        assert np.array_equal(back.parent_at(k), r.parent_at(k))
+    assert np.array_equal(back.parent_at(r.steps), r.final_parent)
+    assert np.array_equal(back.root_at(r.steps), r.final_root)
+    again = rv.run("scenario3", seed=1)
+    assert np.array_equal(again.trajectory, r.trajectory) and again.to_dict() == r.to_dict()
+
+
+def test_group_connectivity_follows_membership():
+    r = rv.run("scenario3", seed=0)
+    for k in (0, 30, 60, 200, r.steps):
+        root = r.root_at(k)
+        want = group_connectivity(r.trajectory[k : k + 1], root, r.leaders, r.sensing_range)
+        assert np.array_equal(r.group_connected[k], want[0])
+
+
+def test_no_event_runs_are_unchanged():
+    r = rv.run("scenario2_m2", seed=0)
+    assert r.k_stop == 428 and round(r.d_sum, 2) == 25.37
+    d = r.to_dict()
+    assert d["events"] == [] and d["regenerations"] == [] and d["orphans"] == []
