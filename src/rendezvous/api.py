@@ -12,6 +12,7 @@ change in one (say, random frames) never shifts another.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import scipy.sparse as sp
@@ -22,14 +23,15 @@ from .deployment import jittered_grid, load_positions, random_connected, validat
 from .errors import DisconnectedGraphError, ScenarioError
 from .graph import connected_components, disk_graph
 from .grouping import Forest, build_forest
+from .obstacles import Obstacles
 from .results import RunResult  # noqa: F401  (re-exported type)
 from .scenarios import Scenario, load_scenario
 from .sensing import Frames, random_frames
 from .sim import Simulation
+from .sim.events import EventSchedule, Herding, resolve_events
 
 __all__ = ["Setup", "setup", "run", "seed_streams", "deploy", "choose_leaders",
            "herding_goals", "schedule_events"]
-from .sim.events import EventSchedule, Herding, resolve_events
 
 # appending a stream never changes the earlier ones (SeedSequence children are by index)
 _STREAMS = ("deployment", "leaders", "simulation", "frames", "events")
@@ -54,11 +56,15 @@ class Setup:
     leader_selection: object | None
     frames: Frames | None
     sim_seed: np.random.SeedSequence
-
-    def make_controller(self) -> Controller:
     events: EventSchedule | None = None
     herding: Herding | None = None
 
+    @cached_property
+    def obstacles(self) -> Obstacles | None:
+        """The scenario's obstacles (R19), ``None`` without any."""
+        return Obstacles.from_config(self.scenario.obstacles)
+
+    def make_controller(self) -> Controller:
         cfg = self.scenario.controller
         cls = get_controller_class(cfg.name)
         try:
@@ -89,20 +95,14 @@ class Setup:
             strict_range=s.sensing.strict_range,
             record=s.output.record,
             seed=self.sim_seed,
+            obstacles=self.obstacles,
             sensing=s.sensing.to_model(),
-        )
-
-    def resolved_config(self) -> dict:
-        """The scenario with every default filled in and the seed used: loading it again
-        reproduces the run bit for bit (the version is kept beside it, in ``run.json``)."""
-        cfg = self.scenario.resolved()
-        cfg["seed"] = self.seed
             events=self.events,
             herding=self.herding,
             arena=(s.arena.x, s.arena.y),
             algorithm1=self.algorithm1_enabled,
             loss_probability=s.algorithm1.loss_probability,
-        return cfg
+        )
 
     @property
     def algorithm1_enabled(self) -> bool:
@@ -110,6 +110,13 @@ class Setup:
         if a.enabled == "auto":
             return self.positions.shape[0] <= a.max_robots
         return bool(a.enabled)
+
+    def resolved_config(self) -> dict:
+        """The scenario with every default filled in and the seed used: loading it again
+        reproduces the run bit for bit (the version is kept beside it, in ``run.json``)."""
+        cfg = self.scenario.resolved()
+        cfg["seed"] = self.seed
+        return cfg
 
 
 def deploy(scenario: Scenario, rng: np.random.Generator) -> np.ndarray:
@@ -131,8 +138,19 @@ def deploy(scenario: Scenario, rng: np.random.Generator) -> np.ndarray:
         q = random_connected(
             r.count, a.x, a.y, r.sensing_range, rng,
             min_separation=d.min_separation, max_tries=d.max_tries,
+            obstacles=Obstacles.from_config(scenario.obstacles),
         )
-    return validate_positions(q, min_separation=d.min_separation if d.kind == "uniform" else 0.0)
+    q = validate_positions(q, min_separation=d.min_separation if d.kind == "uniform" else 0.0)
+    obstacles = Obstacles.from_config(scenario.obstacles)
+    if obstacles is not None and d.kind != "uniform":
+        inside = np.flatnonzero(obstacles.contains(q))
+        if inside.size:
+            i = int(inside[0])
+            raise ScenarioError(
+                f"robot {i} at ({q[i, 0]}, {q[i, 1]}) is inside an obstacle "
+                f"({inside.size} robot(s) are): place robots in free space (R19)"
+            )
+    return q
 
 
 def choose_leaders(scenario: Scenario, graph, rng: np.random.Generator):
@@ -170,7 +188,7 @@ def setup(scenario, seed: int | None = None) -> Setup:
         raise ScenarioError(f"seed must be a non-negative integer, got {seed}")
     streams = seed_streams(seed)
     q = deploy(scenario, streams["deployment"])
-    graph = disk_graph(q, scenario.robots.sensing_range)
+    graph = disk_graph(q, scenario.robots.sensing_range, Obstacles.from_config(scenario.obstacles))
     ncomp, labels = connected_components(graph)
     if ncomp > 1:
         sizes = np.sort(np.bincount(labels))[::-1]

@@ -245,6 +245,7 @@ def regenerate_groups(
     Parameters
     ----------
     graph : (N, N) sparse matrix
+        The current sensing graph ``A(k)`` (failed links already removed).
     leaders : (M',) int array
         The current (active) leaders.
     root, parent : (N,) int arrays

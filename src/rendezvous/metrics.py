@@ -87,6 +87,8 @@ def group_connectivity(
         Group (leader) of each robot; robots with ``root < 0`` are ignored.
     leaders : (M,) int array
     sensing_range : float
+    obstacles : Obstacles, optional
+        Line of sight (R19): pairs whose segment touches an obstacle are not linked.
     dense_limit : int
         Up to this many robots the check is batched over time with dense adjacency
         (boolean matrix products); above it, one sparse disk graph per step.
@@ -99,15 +101,15 @@ def group_connectivity(
     root = np.asarray(root)
     leaders = np.asarray(leaders)
     t_count, n, _ = traj.shape
-    if n <= dense_limit and obstacles is None:
-        return _connectivity_dense(traj, root, leaders, sensing_range)
+    if n <= dense_limit:
+        return _connectivity_dense(traj, root, leaders, sensing_range, obstacles)
     out = np.empty((t_count, leaders.size), dtype=bool)
     for t in range(t_count):  # loop over time, not robots
         out[t] = _connectivity_sparse(traj[t], root, leaders, sensing_range, obstacles)
     return out
 
 
-def _connectivity_dense(traj, root, leaders, r):
+def _connectivity_dense(traj, root, leaders, r, obstacles=None):
     t_count, n, _ = traj.shape
     same = (root[:, None] == root[None, :]) & (root[:, None] >= 0)
     member = root[None, :] == leaders[:, None]  # (M, N)
@@ -120,19 +122,53 @@ def _connectivity_dense(traj, root, leaders, r):
         dx = q[:, :, None, 0] - q[:, None, :, 0]
         dy = q[:, :, None, 1] - q[:, None, :, 1]
         adj = ((dx * dx + dy * dy) <= r * r) & same
-        a = adj.astype(np.float32)
-        reach = np.broadcast_to(seed, (q.shape[0], n)).copy()
-        while True:
-            nxt = np.minimum(1.0, reach + np.einsum("tij,tj->ti", a, reach))
-            if np.array_equal(nxt, reach):
-                break
-            reach = nxt
-        hit = reach > 0.5  # (T, N)
-        # a group is connected when every member is reached (from its own leader only,
-        # since edges never cross groups)
-        missed = (~hit).astype(np.int32) @ member.T.astype(np.int32)  # (T, M)
-        out[s : s + chunk] = missed == 0
+        if obstacles is not None:
+            out[s : s + chunk] = _connected_line_of_sight(q, adj, seed, member, obstacles)
+            continue
+        out[s : s + chunk] = _connected_steps(adj, seed, member)
     return out
+
+
+def _connected_line_of_sight(q, adj, seed, member, obstacles):
+    """:func:`_connected_steps` with line of sight (R19), batched over the chunk.
+
+    Edges whose bounding box misses every obstacle's are clear.  A step whose groups are
+    connected by clear edges alone is connected; only the other steps test their
+    remaining edges against the obstacles (one shapely batch) and are checked again.
+    """
+    t, i, j = np.nonzero(np.triu(adj, k=1))
+    near = obstacles.near_segments(q[t, i], q[t, j])
+    clear = adj.copy()
+    clear[t[near], i[near], j[near]] = False
+    clear[t[near], j[near], i[near]] = False
+    ok = _connected_steps(clear, seed, member)
+    hard = ~ok.all(axis=1)
+    if hard.any():
+        sel = near & hard[t]
+        ts, is_, js = t[sel], i[sel], j[sel]
+        vis = obstacles.visible_segments(q[ts, is_], q[ts, js])
+        clear[ts[vis], is_[vis], js[vis]] = True
+        clear[ts[vis], js[vis], is_[vis]] = True
+        steps = np.flatnonzero(hard)
+        ok[steps] = _connected_steps(clear[steps], seed, member)
+    return ok
+
+
+def _connected_steps(adj, seed, member):
+    """``(T, M)``: each group connected in ``adj (T, N, N)``, by reachability from its leader."""
+    n = adj.shape[1]
+    a = adj.astype(np.float32)
+    reach = np.broadcast_to(seed, (adj.shape[0], n)).copy()
+    while True:
+        nxt = np.minimum(1.0, reach + np.einsum("tij,tj->ti", a, reach))
+        if np.array_equal(nxt, reach):
+            break
+        reach = nxt
+    hit = reach > 0.5  # (T, N)
+    # a group is connected when every member is reached (from its own leader only,
+    # since edges never cross groups)
+    missed = (~hit).astype(np.int32) @ member.T.astype(np.int32)  # (T, M)
+    return missed == 0
 
 
 def _connectivity_sparse(q, root, leaders, r, obstacles):

@@ -17,6 +17,7 @@ import numpy as np
 
 from . import __version__
 from .io import atomic_savez, atomic_write_json, atomic_write_text
+from .obstacles import obstacle_fields, obstacle_summary
 from .metrics import d_sum, group_connectivity, group_connectivity_segments, theorem3_ratio
 
 __all__ = ["RunResult"]
@@ -40,7 +41,7 @@ _ARRAYS = (
     "handover_old",
     "handover_new",
     "group_connected",
-)
+    "inside_obstacle",
     "final_root",
     "counted_path_length",
     "regen_k",
@@ -51,10 +52,9 @@ _ARRAYS = (
     "regroup_robot",
     "regroup_old",
     "regroup_new",
+)
 
 
-@dataclass(frozen=True, eq=False)
-class RunResult:
 def _log_arrays(log):
     """Concatenate a ``[(k, robots, old, new), ...]`` log into four int arrays."""
     if not log:
@@ -69,6 +69,8 @@ def _log_arrays(log):
     )
 
 
+@dataclass(frozen=True, eq=False)
+class RunResult:
     """Everything a run produced.
 
     Arrays are indexed by step ``k = 0..K`` (``K = k_stop`` or ``k_max``) and robot.
@@ -89,8 +91,13 @@ def _log_arrays(log):
         One row per hand-over ``p(u) <- p(p(u))``: step, robot, old and new parent.
     k_stop : int or None
         Eq. (15); ``None`` when the run was truncated at ``k_max``.
-    """
-
+    obstacles : list or None
+        The obstacles' vertex lists (R19), ``None`` without obstacles.
+    inside_obstacle : (K+1,) int array or None
+        Robots inside an obstacle after each step (from the trajectory, after the run);
+        ``None`` without obstacles or in summary recording.
+    inside_obstacle_final : int or None
+        Robots inside an obstacle at the final positions.
     events, regenerations, leader_changes, orphan_intervals : lists of dicts
         Every event applied (R15-R17), every topology change with its Algorithm 1
         figures and regenerated trees (R12), every leader change, every orphan spell
@@ -103,6 +110,8 @@ def _log_arrays(log):
         Algorithm 1 figures on ``A(0)`` (R20).
     herding_goal_step, herding_complete_step : int or None
         R14's two completion figures.
+    """
+
     n_robots: int
     dt: float
     sensing_range: float
@@ -136,15 +145,9 @@ def _log_arrays(log):
     config: dict[str, Any] = field(default_factory=dict)
     version: str = __version__
     wall_time: float = float("nan")
-
-    # ---------------------------------------------------------------- construction --
-    @classmethod
-    def from_simulation(cls, sim, wall_time: float = float("nan"), config=None, seed=None):
-        k_end = sim.k
-        traj = None if sim.trajectory is None else sim.trajectory[: k_end + 1].copy()
-        if sim.handovers:
-            hk = np.concatenate([np.full(r.size, k) for k, r, _, _ in sim.handovers])
-            hr = np.concatenate([r for _, r, _, _ in sim.handovers])
+    obstacles: list | None = None
+    inside_obstacle: np.ndarray | None = None
+    inside_obstacle_final: int | None = None
     final_root: np.ndarray | None = None
     counted_path_length: np.ndarray | None = None
     regen_k: np.ndarray | None = None
@@ -167,34 +170,31 @@ def _log_arrays(log):
     herding_goals: list | None = None
     herding_goal_step: int | None = None
     herding_complete_step: int | None = None
+
+    # ---------------------------------------------------------------- construction --
+    @classmethod
+    def from_simulation(cls, sim, wall_time: float = float("nan"), config=None, seed=None):
+        k_end = sim.k
+        traj = None if sim.trajectory is None else sim.trajectory[: k_end + 1].copy()
+        if sim.handovers:
+            hk = np.concatenate([np.full(r.size, k) for k, r, _, _ in sim.handovers])
+            hr = np.concatenate([r for _, r, _, _ in sim.handovers])
             ho = np.concatenate([o for _, _, o, _ in sim.handovers])
             hn = np.concatenate([n for _, _, _, n in sim.handovers])
         else:
             hk = hr = ho = hn = np.empty(0, dtype=np.intp)
         forest = sim.forest
+        obstacles = getattr(sim, "obstacles", None)
         connected = None
+        membership = getattr(sim, "membership", None)
         if traj is not None:
             if membership is not None and len(membership) > 1:
-                connected = group_connectivity_segments(traj, membership, sim.sensing_range)
+                connected = group_connectivity_segments(traj, membership, sim.sensing_range,
+                                                        obstacles=obstacles)
             else:
-                connected = group_connectivity(traj, forest.root, forest.leaders, sim.sensing_range)
+                connected = group_connectivity(traj, forest.root, forest.leaders, sim.sensing_range,
+                                               obstacles=obstacles)
         counted = sim._counted.copy()
-        return cls(
-            n_robots=int(sim.q0.shape[0]),
-            dt=sim.dt,
-            sensing_range=sim.sensing_range,
-            merge_radius=sim.merge_radius,
-            max_speed=sim.max_speed,
-            k_max=sim.k_max,
-            steps=int(k_end),
-            k_stop=sim.k_stop,
-            converged=bool(sim.terminated),
-        membership = getattr(sim, "membership", None)
-            truncated=bool(sim.truncated),
-            initial_positions=sim.q0.copy(),
-            final_positions=sim.q.copy(),
-            trajectory=traj,
-            leaders=forest.leaders.copy(),
         ev = {}
         if hasattr(sim, "event_log"):
             rk, rr, ro, rn = _log_arrays(sim.regen_log)
@@ -225,6 +225,21 @@ def _log_arrays(log):
                 herding_goal_step=sim.herding_goal_step,
                 herding_complete_step=sim.herding_complete_step,
             )
+        return cls(
+            n_robots=int(sim.q0.shape[0]),
+            dt=sim.dt,
+            sensing_range=sim.sensing_range,
+            merge_radius=sim.merge_radius,
+            max_speed=sim.max_speed,
+            k_max=sim.k_max,
+            steps=int(k_end),
+            k_stop=sim.k_stop,
+            converged=bool(sim.terminated),
+            truncated=bool(sim.truncated),
+            initial_positions=sim.q0.copy(),
+            final_positions=sim.q.copy(),
+            trajectory=traj,
+            leaders=forest.leaders.copy(),
             root=forest.root.copy(),
             initial_parent=forest.parent.copy(),
             final_parent=sim.parent.copy(),
@@ -243,6 +258,8 @@ def _log_arrays(log):
             seed=seed if seed is not None else (sim.seed if isinstance(sim.seed, int) else None),
             config=dict(config or {}),
             wall_time=wall_time,
+            **obstacle_fields(obstacles, traj, sim.q),
+            **ev,
         )
 
     # -------------------------------------------------------------------- metrics --
@@ -255,6 +272,16 @@ def _log_arrays(log):
         if self.counted_path_length is not None:
             return float(self.counted_path_length.sum())
         return d_sum(self.path_length, self.counted)
+
+    @property
+    def orphans(self) -> list[int]:
+        """Robots that were orphans (R18) at some time in the run."""
+        return sorted({o["robot"] for o in self.orphan_intervals})
+
+    @property
+    def counted_robots(self) -> int:
+        """Robots counted in ``L`` and the stop at the end of the run."""
+        return int(np.asarray(self.counted).sum())
 
     @property
     def groups(self) -> list[list[int]]:
@@ -283,17 +310,15 @@ def _log_arrays(log):
             parent[r] = p
         return parent
 
+    def root_at(self, k: int) -> np.ndarray:
+        """The group (leader) of each robot after step ``k`` (``-1``: none)."""
+        root = self.root.copy()
+        if self.regroup_k is not None and self.regroup_k.size:
+            sel = self.regroup_k <= k
+            root[self.regroup_robot[sel]] = self.regroup_new[sel]
+        return root
+
     def to_dict(self) -> dict[str, Any]:
-    @property
-    def orphans(self) -> list[int]:
-        """Robots that were orphans (R18) at some time in the run."""
-        return sorted({o["robot"] for o in self.orphan_intervals})
-
-    @property
-    def counted_robots(self) -> int:
-        """Robots counted in ``L`` and the stop at the end of the run."""
-        return int(np.asarray(self.counted).sum())
-
         """The stable JSON summary (see the README for every key)."""
         gc = self.group_connected
         return {
@@ -310,14 +335,6 @@ def _log_arrays(log):
             "final_max_distance_to_leader": float(self.max_distance_to_leader[-1]),
             "final_lyapunov": float(self.lyapunov[-1]),
             "group_graph_connected_every_step": None if gc is None else bool(gc.all()),
-    def root_at(self, k: int) -> np.ndarray:
-        """The group (leader) of each robot after step ``k`` (``-1``: none)."""
-        root = self.root.copy()
-        if self.regroup_k is not None and self.regroup_k.size:
-            sel = self.regroup_k <= k
-            root[self.regroup_robot[sel]] = self.regroup_new[sel]
-        return root
-
             "group_graph_connected_fraction": None if gc is None else float(gc.mean()),
             "max_parent_distance": float(np.nanmax(self.max_parent_distance)),
             "max_parent_distance_over_sensing_range": float(
@@ -330,23 +347,7 @@ def _log_arrays(log):
             "controller": self.controller,
             "seed": self.seed,
             "version": self.version,
-        }
-
-    def to_pandas(self):
-        """Per-step table (``k``, ``t``, ``lyapunov``, ...) as a pandas DataFrame."""
-        from .errors import require
-
-        pd = require("pandas", "pandas")
-        k = np.arange(self.steps + 1)
-        data = {
-            "k": k,
-            "t": k * self.dt,
-            "lyapunov": self.lyapunov,
-            "max_distance_to_leader": self.max_distance_to_leader,
-            "max_parent_distance": self.max_parent_distance,
-        }
-        if self.group_connected is not None:
-            data["all_groups_connected"] = self.group_connected.all(axis=1)
+            **obstacle_summary(self),
             **self._event_keys(),
         }
 
@@ -375,6 +376,23 @@ def _log_arrays(log):
             "herding_goals": self.herding_goals,
             "herding_goal_step": self.herding_goal_step,
             "herding_complete_step": self.herding_complete_step,
+        }
+
+    def to_pandas(self):
+        """Per-step table (``k``, ``t``, ``lyapunov``, ...) as a pandas DataFrame."""
+        from .errors import require
+
+        pd = require("pandas", "pandas")
+        k = np.arange(self.steps + 1)
+        data = {
+            "k": k,
+            "t": k * self.dt,
+            "lyapunov": self.lyapunov,
+            "max_distance_to_leader": self.max_distance_to_leader,
+            "max_parent_distance": self.max_parent_distance,
+        }
+        if self.group_connected is not None:
+            data["all_groups_connected"] = self.group_connected.all(axis=1)
         return pd.DataFrame(data)
 
     # ------------------------------------------------------------------ save/load --

@@ -5,9 +5,16 @@ what the robot senses and the messages it holds.  It never sees world coordinate
 
 Each step the engine hands the controller an :class:`Observation`:
 
-* ``sensor`` – the only access to the world: :meth:`~rendezvous.sensing.Sensor.relative`
-  gives target positions in each observer's frame, :meth:`~rendezvous.sensing.Sensor.neighbors`
-  every neighbour within ``S_R``;
+* ``sensor`` – the only access to the world, every query vectorized over
+  ``(observer, target)`` pairs and answered in each observer's own frame:
+  :meth:`~rendezvous.sensing.Sensor.neighbor_pairs` who senses whom (within ``S_R``),
+  :meth:`~rendezvous.sensing.Sensor.relative` target positions,
+  :meth:`~rendezvous.sensing.Sensor.mutual` both ends of links,
+  :meth:`~rendezvous.sensing.Sensor.neighbors` pairs and positions at once,
+  :meth:`~rendezvous.sensing.Sensor.bearing` unit bearings and
+  :meth:`~rendezvous.sensing.Sensor.within` a proximity detector.  ``sensor.model``
+  (``exact``, ``noisy``, ``bearing_only``) says which exist: a bearing-only sensor
+  raises :class:`~rendezvous.sensing.SensingError` for positions;
 * ``parent``, ``root`` – the tree ``T(k)`` as the robots know it: robot ``u`` holds its
   own parent's id and learns ``p(p(u))`` from its parent's message (``parent[parent[u]]``);
 * ``active``, ``is_leader`` – which robots take part, which are roots;
@@ -59,6 +66,7 @@ class Observation(NamedTuple):
     root: np.ndarray
     active: np.ndarray
     is_leader: np.ndarray
+    task_velocity: np.ndarray | None = None
 
 
 class Command(NamedTuple):
@@ -66,7 +74,6 @@ class Command(NamedTuple):
     new_parent: np.ndarray | None = None
 
 
-    task_velocity: np.ndarray | None = None
 def row_norm(v: np.ndarray) -> np.ndarray:
     """Euclidean norm of each row of an ``(E, 2)`` array (fast for small and large E)."""
     x = v[:, 0]
@@ -119,6 +126,6 @@ class Controller:
         self.rng = rng
 
     def step(self, obs: Observation) -> Command:  # pragma: no cover - abstract
-        raise NotImplementedError
         """Velocities (N, 2) in the robots' frames for step ``obs.k`` (and, for tree
         controllers, the next tree)."""
+        raise NotImplementedError

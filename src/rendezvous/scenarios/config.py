@@ -28,6 +28,7 @@ import typing
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import field_validator
 
 from ..errors import ScenarioError, did_you_mean
 
@@ -40,11 +41,12 @@ __all__ = [
     "ControllerConfig",
     "SensingConfig",
     "OutputConfig",
-    "parse_scenario",
+    "ObstaclesConfig",
     "EventConfig",
     "HerdingConfig",
     "FaultsConfig",
     "Algorithm1Config",
+    "parse_scenario",
     "format_validation_error",
 ]
 
@@ -200,8 +202,6 @@ class OutputConfig(_Strict):
     figures: bool = True
 
 
-class Scenario(_Strict):
-    name: str = "scenario"
 EVENT_KINDS = ("mobility_fault", "comm_fault", "reconnect", "link_failure", "link_recovery",
                "herding_start")
 
@@ -284,6 +284,28 @@ class Algorithm1Config(_Strict):
     loss_probability: float = Field(0.0, ge=0.0, lt=1.0)
 
 
+class ObstaclesConfig(_Strict):
+    """Polygon obstacles (R19): ``polygons`` is a list of vertex lists ``[[x, y], ...]``.
+
+    Line of sight is needed to sense (the sensing graph drops pairs whose segment touches
+    an obstacle), random deployments are drawn in free space, and robots inside an
+    obstacle are counted at every step.  Vertex order is normalized to counter-clockwise;
+    a polygon with fewer than 3 distinct vertices, zero area or a self-intersecting
+    boundary is rejected.  See :mod:`rendezvous.obstacles`.
+    """
+
+    polygons: list[list[tuple[float, float]]] = []
+
+    @field_validator("polygons")
+    @classmethod
+    def _valid_polygons(cls, value):
+        from ..obstacles import normalize_polygon
+
+        return [[tuple(p) for p in normalize_polygon(v, i).tolist()] for i, v in enumerate(value)]
+
+
+class Scenario(_Strict):
+    name: str = "scenario"
     description: str = ""
     seed: int = Field(0, ge=0)
     arena: ArenaConfig = ArenaConfig()
@@ -295,28 +317,7 @@ class Algorithm1Config(_Strict):
     dt: float = Field(0.033, gt=0.0, description="time step in s (R1)")
     k_max: int = Field(1000, ge=1)
     output: OutputConfig = OutputConfig()
-
-    def resolved(self) -> dict[str, Any]:
-        """The full configuration with every default filled in (JSON/YAML friendly)."""
-        return self.model_dump(mode="json")
-
-
-# --------------------------------------------------------------------- validation --
-def _field_model(model: type[BaseModel], name: str):
-    field = model.model_fields.get(name)
-    if field is None:
-        return None
-    ann = field.annotation
-    for cand in (ann, *typing.get_args(ann)):
-        if isinstance(cand, type) and issubclass(cand, BaseModel):
-            return cand
-    return None
-
-
-def _model_at(loc: tuple) -> type[BaseModel] | None:
-    model: type[BaseModel] | None = Scenario
-    for part in loc:
-        if model is None or not isinstance(part, str):
+    obstacles: ObstaclesConfig = ObstaclesConfig()
     events: list[EventConfig] = []
     herding: HerdingConfig | None = None
     faults: FaultsConfig = FaultsConfig()
@@ -366,6 +367,28 @@ def _model_at(loc: tuple) -> type[BaseModel] | None:
             if h.start is None and not any(e.kind == "herding_start" for e in self.events):
                 raise ValueError("herding needs 'start' or a herding_start event")
         return self
+
+    def resolved(self) -> dict[str, Any]:
+        """The full configuration with every default filled in (JSON/YAML friendly)."""
+        return self.model_dump(mode="json")
+
+
+# --------------------------------------------------------------------- validation --
+def _field_model(model: type[BaseModel], name: str):
+    field = model.model_fields.get(name)
+    if field is None:
+        return None
+    ann = field.annotation
+    for cand in (ann, *typing.get_args(ann)):
+        if isinstance(cand, type) and issubclass(cand, BaseModel):
+            return cand
+    return None
+
+
+def _model_at(loc: tuple) -> type[BaseModel] | None:
+    model: type[BaseModel] | None = Scenario
+    for part in loc:
+        if model is None or not isinstance(part, str):
             return model if isinstance(part, int) else None
         model = _field_model(model, part)
     return model

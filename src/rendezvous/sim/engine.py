@@ -69,11 +69,11 @@ class Simulation:
         and the final positions (for very large swarms).
     seed : int or numpy SeedSequence, optional
         Seeds the run's generator (passed to the controller).
+    obstacles : Obstacles, optional
+        Polygon obstacles (R19): every sensing graph the engine builds needs line of sight.
     sensing : SensingModel, optional
         The sensing model (default exact); ``noisy`` draws from a generator spawned from
         the run's generator.
-    """
-
     events : EventSchedule, optional
         Faults, reconnections, link events and herding starts (R14-R18), applied at the
         start of step ``t + 1`` (R15).  A run cannot stop before the last one (R17).
@@ -88,6 +88,8 @@ class Simulation:
         and again on every topology change, and log its figures (R20).
     loss_probability : float
         Message loss of those Algorithm 1 runs (seeded from the run's generator).
+    """
+
     def __init__(
         self,
         positions: np.ndarray,
@@ -103,15 +105,16 @@ class Simulation:
         strict_range: bool = False,
         record: str = "full",
         seed=None,
+        obstacles=None,
         sensing: SensingModel | None = None,
-    ):
-        if record not in ("full", "summary"):
-            raise ValueError("record must be 'full' or 'summary'")
         events: EventSchedule | None = None,
         herding: Herding | None = None,
         arena=None,
         algorithm1: bool = False,
         loss_probability: float = 0.0,
+    ):
+        if record not in ("full", "summary"):
+            raise ValueError("record must be 'full' or 'summary'")
         self.q0 = np.array(positions, dtype=float, copy=True)
         self.forest = forest
         self.controller = controller
@@ -124,11 +127,8 @@ class Simulation:
         self.strict_range = strict_range
         self.record = record
         self.seed = seed
+        self.obstacles = obstacles  # R19: line of sight for every graph the engine builds
         self.sensing = sensing
-        self.dynamics = SingleIntegrator()
-        self.reset()
-
-    # ------------------------------------------------------------------ life cycle --
         self.events = events if events is not None else EventSchedule()
         self.herding = herding
         if herding is not None and herding.goals.shape != (forest.leaders.size, 2):
@@ -138,6 +138,10 @@ class Simulation:
         self.arena = None if arena is None else np.asarray(arena, dtype=float).reshape(2, 2)
         self.use_algorithm1 = bool(algorithm1)
         self.loss_probability = float(loss_probability)
+        self.dynamics = SingleIntegrator()
+        self.reset()
+
+    # ------------------------------------------------------------------ life cycle --
     def reset(self) -> None:
         """Back to ``k = 0`` with a fresh generator from ``seed``."""
         n = self.q0.shape[0]
@@ -175,13 +179,9 @@ class Simulation:
         self.k_stop: int | None = None
         self.terminated = False
         self.truncated = False
+        self._reset_events()
         self._measure(0)
 
-    def _refresh_masks(self) -> None:
-        # robots that count in L, D_sum and the stop: active, non-leader, with a leader
-        self._reset_events()
-        self._counted = self.active & ~self.is_leader & (self.root >= 0)
-        self._counted_idx = np.flatnonzero(self._counted)
     def _reset_events(self) -> None:
         n = self.q0.shape[0]
         m = self.forest.leaders.size
@@ -229,13 +229,17 @@ class Simulation:
         if self.use_algorithm1:
             self.algorithm1 = self._run_algorithm1(self._current_graph())
 
+    def _refresh_masks(self) -> None:
+        # robots that count in L, D_sum and the stop: active, non-leader, with a leader
+        self._counted = self.active & ~self.is_leader & (self.root >= 0)
+        self._counted_idx = np.flatnonzero(self._counted)
         self._counted_root = self.root[self._counted_idx]
         self._any_inactive = not self.active.all()
+        self._counted_f = self._counted.astype(float)
 
     def _measure(self, k: int) -> float:
         q = self.q
         d = np.take(q, self._counted_idx, axis=0) - np.take(q, self._counted_root, axis=0)
-        self._counted_f = self._counted.astype(float)
         x = d[:, 0]
         y = d[:, 1]
         dl = np.sqrt(x * x + y * y)
@@ -258,13 +262,13 @@ class Simulation:
     # ------------------------------------------------------------------------ step --
     def _advance(self) -> None:
         k = self.k + 1
+        if k == self._next_event:  # precomputed event steps (R15)
+            self._apply_events(k)
         sensor = self.sensor
         sensor.update(self.q)
         cmd = self.controller.step(
             Observation(k, sensor, self.parent, self.root, self.active, self.is_leader,
                         self._task_velocity() if self._herding_live else None)
-        if k == self._next_event:  # precomputed event steps (R15)
-            self._apply_events(k)
         )
         v, speed = saturate(sensor.to_world(cmd.velocity), self.max_speed)  # R2
         if self._any_inactive:
@@ -273,12 +277,12 @@ class Simulation:
         self._q_next = self.q
         self.q = q_next
         self.path_length += self.dt * speed
+        if self.counted_path is not None:
+            self.counted_path += (self.dt * speed) * self._counted_f
         new_parent = cmd.new_parent
         if new_parent is not None:
             changed = np.flatnonzero(new_parent != self.parent)
             if changed.size:
-        if self.counted_path is not None:
-            self.counted_path += (self.dt * speed) * self._counted_f
                 self.handovers.append(
                     (k, changed, self.parent[changed], new_parent[changed].astype(np.intp))
                 )
@@ -295,10 +299,6 @@ class Simulation:
         elif k >= self.k_max:
             self.truncated = True
 
-    def step(self) -> StepInfo:
-        """Advance one step ``k -> k + 1`` (Gymnasium-style terminated / truncated)."""
-        if self.terminated or self.truncated:
-            raise RuntimeError("the run has ended; call reset()")
     # ---------------------------------------------------------------------- events --
     def _may_stop(self, k: int) -> bool:
         # R17: never while an event is pending; R14: a herding run also needs its
@@ -510,6 +510,10 @@ class Simulation:
             "algorithm1": a1,
         })
 
+    def step(self) -> StepInfo:
+        """Advance one step ``k -> k + 1`` (Gymnasium-style terminated / truncated)."""
+        if self.terminated or self.truncated:
+            raise RuntimeError("the run has ended; call reset()")
         self._advance()
         return StepInfo(self.k, self.terminated, self.truncated, float(self.lyapunov[self.k]))
 
