@@ -178,7 +178,7 @@ def compare(
             progress.close()
         if out_dir is not None:
             result.save(out_dir)
-        out.print(result.format_table(), highlight=False, soft_wrap=True)
+        out.print(result.format_table(), highlight=False, soft_wrap=True, markup=False)
         runs = len(result.runs)
         out.print(f"{runs} runs in {result.wall_time:.1f} s", highlight=False)
         if out_dir is not None:
