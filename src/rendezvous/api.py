@@ -239,6 +239,35 @@ def schedule_events(scenario: Scenario, n: int, leaders, herding, rng) -> EventS
                           leader_policy=scenario.faults.leader_policy, herding_groups=groups)
 
 
+def scenario_leaders(scenario, seed: int | None = None, method: str | None = None):
+    """Algorithm 3 on a scenario's ``A(0)`` (deployment and obstacles as in :func:`setup`).
+
+    ``M`` and the bounds ``L_m``, ``U_m``, ``T_D`` and the candidates come from the
+    scenario's ``leaders`` section (``M`` = the number of ``ids`` when ids are given);
+    ``method`` overrides ``leaders.method``.  Returns a
+    :class:`~rendezvous.leaders.LeaderSelection`.
+    """
+    from .leaders import select_leaders
+
+    if not isinstance(scenario, Scenario):
+        scenario = load_scenario(scenario)
+    seed = scenario.seed if seed is None else int(seed)
+    if seed < 0:
+        raise ScenarioError(f"seed must be a non-negative integer, got {seed}")
+    q = deploy(scenario, seed_streams(seed)["deployment"])
+    graph = disk_graph(q, scenario.robots.sensing_range, Obstacles.from_config(scenario.obstacles))
+    ld = scenario.leaders
+    return select_leaders(
+        graph,
+        ld.count if ld.count is not None else len(ld.ids),
+        min_group_size=ld.min_group_size,
+        max_group_size=ld.max_group_size,
+        max_tree_distance=ld.max_tree_distance,
+        candidates=ld.candidates,
+        method=method or ld.method,
+    )
+
+
 def run(scenario, seed: int | None = None, progress=None) -> RunResult:
     """Run a scenario (file path, preset name, mapping or :class:`Scenario`).
 

@@ -186,6 +186,83 @@ def compare(
 
 
 @app.command()
+def leaders(
+    scenario: str = typer.Argument(..., help="Scenario YAML file or preset name."),
+    method: Optional[str] = typer.Option(None, "--method", "-m",
+                                         help="auto, brute_force or exact (default: the scenario's leaders.method)."),
+    seed: Optional[int] = typer.Option(None, "--seed", "-s", help="Override the scenario's seed (the deployment)."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
+):
+    """Choose leaders by Algorithm 3 (Eq. 9-12) on the scenario's initial graph."""
+    from .api import scenario_leaders
+
+    with user_errors():
+        sel = scenario_leaders(scenario, seed=seed, method=method)
+        d = sel.to_dict()
+        if as_json:
+            sys.stdout.write(json.dumps(d) + "\n")
+            return
+        t = Table(title=f"Algorithm 3: {scenario}", show_header=False)
+        t.add_column("", style="bold")
+        t.add_column("")
+        t.add_row("leaders", ", ".join(map(str, d["leaders"])))
+        t.add_row("cost C(D), Eq. 9", f"{d['cost']:.6g} m")
+        t.add_row("group sizes", ", ".join(map(str, d["group_sizes"])))
+        t.add_row("tied optima (R22)", str(d["ties"]))
+        t.add_row("method", d["method"])
+        t.add_row("evaluated", f"{d['evaluated']:,}")
+        t.add_row("time", f"{d['seconds']:.3f} s")
+        out.print(t)
+
+
+@app.command()
+def sweep(
+    scenario: str = typer.Argument(..., help="Scenario YAML file or preset name."),
+    trials: int = typer.Option(..., "--trials", "-t", help="Trials per grid point."),
+    jobs: int = typer.Option(1, "--jobs", "-j", help="Parallel workers."),
+    backend: str = typer.Option("local", "--backend", "-b", help="local (process pool), ray or dask."),
+    sets: list[str] = typer.Option([], "--set", help="key=v1,v2,... : a grid over a dotted key (repeatable)."),
+    seed: Optional[int] = typer.Option(None, "--seed", "-s", help="Base seed of the trial seeds (default: the scenario's)."),
+    out_dir: Optional[Path] = typer.Option(None, "--out", "-o", help="Sweep folder (default: sweeps/NAME); resumed when it holds the same sweep."),
+    address: Optional[str] = typer.Option(None, "--address", help="Ray or Dask cluster address (default: a local cluster of --jobs workers)."),
+    no_progress: bool = typer.Option(False, "--no-progress", help="Never show a progress bar."),
+    no_figures: bool = typer.Option(False, "--no-figures", help="Skip convergence.png and deployment.png."),
+):
+    """Run (or resume) a Monte-Carlo sweep: trials x grid, tables and figures in --out."""
+    from .sweep import run_sweep
+
+    with user_errors():
+        folder = out_dir if out_dir is not None else Path("sweeps") / Path(scenario).stem
+        bar = None
+        task = None
+
+        def progress(done: int, total: int) -> None:
+            nonlocal bar, task
+            if no_progress:
+                return
+            if bar is None:
+                from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+                bar = Progress(TextColumn(f"sweep {scenario}"), BarColumn(),
+                               TextColumn("trial {task.completed}/{task.total}"),
+                               TimeElapsedColumn(), TimeRemainingColumn(), console=err, transient=True)
+                bar.start()
+                task = bar.add_task("sweep", total=total)
+            bar.update(task, completed=done)
+
+        try:
+            res = run_sweep(scenario, trials, folder, sets=sets, seed=seed, jobs=jobs,
+                            backend=backend, address=address, progress=progress,
+                            figures=not no_figures)
+        finally:
+            if bar is not None:
+                bar.stop()
+        out.print((folder / "aggregate.md").read_text(), markup=False, highlight=False, soft_wrap=True)
+        out.print(f"{res.ran} trials run, {res.skipped} already done, in {res.wall_time:.1f} s; "
+                  f"results in {folder}/", highlight=False)
+
+
+@app.command()
 def presets():
     """List the built-in scenario presets."""
     from .scenarios import list_presets

@@ -18,6 +18,9 @@ import numpy as np
 __all__ = [
     "plot_trajectories",
     "plot_convergence",
+    "plot_obstacles",
+    "plot_deployment",
+    "plot_sweep_convergence",
     "plot_fault_trajectories",
     "plot_fault_convergence",
     "plot_snapshots",
@@ -53,6 +56,7 @@ def plot_trajectories(result, ax=None, show_trees: bool = True, title: str | Non
     colors = _colors(len(result.leaders))
     group_of = {int(d): i for i, d in enumerate(result.leaders)}
     col = np.array([colors[group_of.get(int(r), 0)] if r >= 0 else (0.5, 0.5, 0.5, 1) for r in result.root])
+    plot_obstacles(getattr(result, "obstacles", None), ax)
     if show_trees:
         kids = np.flatnonzero(result.initial_parent >= 0)
         for c in kids:
@@ -200,6 +204,83 @@ def plot_snapshots(results, steps=(100, 200, 300), axes=None, labels=None):
             lab = labels[row] if labels else r.config.get("name", "")
             ax.set_title(f"{lab}: t = {t}" + ("" if t <= r.steps else " (ended)"), fontsize=9)
     return axes
+
+
+def plot_obstacles(obstacles, ax, **style):
+    """Fill polygon obstacles (an :class:`~rendezvous.obstacles.Obstacles` or vertex lists)."""
+    if not obstacles:
+        return ax
+    from matplotlib.patches import Polygon
+
+    polys = obstacles.vertices if hasattr(obstacles, "vertices") else obstacles
+    kw = {"facecolor": (0.85, 0.3, 0.3, 0.25), "edgecolor": "tab:red", "lw": 1.2, **style}
+    for v in polys:
+        ax.add_patch(Polygon(np.asarray(v, dtype=float), closed=True, **kw))
+    return ax
+
+
+def plot_deployment(positions, graph, obstacles=None, ax=None, arena=None, title=None):
+    """A deployment with its sensing links and obstacles (the paper's Fig. 9 style)."""
+    import scipy.sparse as sp
+
+    plt = _plt()
+    if ax is None:
+        _, ax = plt.subplots(figsize=(5.5, 5.5))
+    q = np.asarray(positions, dtype=float)
+    g = sp.triu(sp.coo_matrix(graph), k=1).tocoo()
+    if g.nnz:
+        from matplotlib.collections import LineCollection
+
+        segs = np.stack([q[g.row], q[g.col]], axis=1)
+        ax.add_collection(LineCollection(segs, colors="tab:green", linestyles=":", lw=0.8,
+                                         label="sensing links"))
+    plot_obstacles(obstacles, ax)
+    ax.scatter(q[:, 0], q[:, 1], facecolors="none", edgecolors="tab:blue", s=22, lw=1.0,
+               zorder=3, label="robots")
+    if arena is not None:
+        ax.set_xlim(*arena[0])
+        ax.set_ylim(*arena[1])
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title or f"N = {q.shape[0]}, {g.nnz} links")
+    return ax
+
+
+def save_deployment(positions, graph, obstacles, path, arena=None, title=None) -> None:
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6, 6))
+    plot_deployment(positions, graph, obstacles, ax=ax, arena=arena, title=title)
+    save_figure(fig, path)
+    plt.close(fig)
+
+
+def plot_sweep_convergence(curves, ax=None, trials=None, title=None):
+    """Mean ``L(k)`` per grid point of a sweep (the paper's Fig. 10 style).
+
+    ``curves`` is :func:`rendezvous.sweep.mean_curves`' list of ``(point, k, mean_L)``.
+    """
+    plt = _plt()
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6.5, 4))
+    for point, k, mean in curves:
+        label = ", ".join(f"{key.split('.')[-1]} = {v}" for key, v in point.items()) or "all"
+        ax.plot(k, mean, label=label)
+    ax.set_xlabel("iteration k")
+    ax.set_ylabel("mean L (m), Eq. 13" + (f", {trials} trials" if trials else ""))
+    ax.grid(alpha=0.3)
+    ax.legend()
+    if title:
+        ax.set_title(title)
+    return ax
+
+
+def save_sweep_convergence(curves, path, trials=None, title=None) -> None:
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    plot_sweep_convergence(curves, ax=ax, trials=trials, title=title)
+    save_figure(fig, path)
+    plt.close(fig)
 
 
 def save_figure(fig, path) -> None:

@@ -1,0 +1,214 @@
+"""Sweeps: seeds independent of jobs and backend, resume after interruption, atomic
+trial files, tables, figures, bad input; Ray and Dask on local 2-worker clusters."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rendezvous.errors import MissingExtraError, ScenarioError
+from rendezvous.sweep import make_spec, parse_set, run_sweep, trial_seeds
+
+SMALL = "scenario2_m2"
+SETS = ["robots.count=12,16"]
+TABLES = ("results.csv", "aggregate.csv", "aggregate.md")
+
+
+def small(out, **kw):
+    kw.setdefault("sets", SETS)
+    kw.setdefault("figures", False)
+    return run_sweep(SMALL, kw.pop("trials", 4), out, **kw)
+
+
+def tables(folder):
+    return {name: (Path(folder) / name).read_bytes() for name in TABLES}
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ref") / "sweep"
+    small(out, jobs=1)
+    return out
+
+
+def test_seeds_spawned_and_prefix_stable():
+    s = trial_seeds(7, 5)
+    assert s == trial_seeds(7, 8)[:5]
+    assert len(set(s)) == 5 and all(0 <= x < 2**63 for x in s)
+    children = np.random.SeedSequence(7).spawn(5)
+    assert s[2] == int(children[2].generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
+
+
+def test_same_tables_with_one_and_two_jobs(tmp_path, reference):
+    res = small(tmp_path / "j2", jobs=2)
+    assert res.ran == 8 and res.skipped == 0
+    assert tables(tmp_path / "j2") == tables(reference)
+    rows = res.rows
+    assert [r["robots.count"] for r in rows] == [12] * 4 + [16] * 4
+    # grid points share the trial seeds (paired comparison)
+    assert [r["seed"] for r in rows[:4]] == [r["seed"] for r in rows[4:]]
+
+
+def test_folder_contents_and_provenance(reference):
+    meta = json.loads((reference / "sweep.json").read_text())
+    assert meta["version"] and meta["base_seed"] == 0 and meta["trials"] == 4
+    assert meta["config"]["name"] == SMALL and len(meta["seeds"]) == 4
+    assert (reference / "config.yaml").exists()
+    files = sorted(p.name for p in (reference / "trials").iterdir())
+    assert len(files) == 8 and not any(f.startswith(".") for f in files)
+    assert files[0] == "p00-robots.count=12__t00000.json"
+    rec = json.loads((reference / "trials" / files[0]).read_text())
+    assert rec["status"] == "ok" and rec["seed"] == meta["seeds"][0]
+    assert rec["lyapunov"][0] > rec["lyapunov"][-1] and rec["lyapunov_every"] >= 1
+    agg = (reference / "aggregate.csv").read_text().splitlines()
+    assert agg[0].startswith("point,robots.count,trials,ran,errors,converged,d_sum_mean")
+
+
+def test_resume_after_deleting_trials(tmp_path, reference):
+    out = tmp_path / "resume"
+    small(out)
+    for name in ("p00-robots.count=12__t00001.json", "p01-robots.count=16__t00003.json"):
+        (out / "trials" / name).unlink()
+    (out / "trials" / ".p00-robots.count=12__t00001.json.abc.tmp").write_text("{half")
+    res = small(out)
+    assert (res.ran, res.skipped) == (2, 6)
+    assert tables(out) == tables(reference)
+    assert not list((out / "trials").glob(".*.tmp"))
+
+
+def test_resume_after_kill(tmp_path):
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "rendezvous", "sweep", "scenario5", "--trials", "8",
+           "--no-progress", "--no-figures", "--out", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 60
+    while time.time() < deadline:
+        done = list((out / "trials").glob("*.json")) if (out / "trials").exists() else []
+        if len(done) >= 2:
+            break
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    n_done = len(list((out / "trials").glob("*.json")))
+    assert 2 <= n_done < 8, "the kill should land mid-way"
+    resumed = run_sweep("scenario5", 8, out, figures=False)
+    assert resumed.skipped == n_done and resumed.ran == 8 - n_done
+    full = run_sweep("scenario5", 8, tmp_path / "full", figures=False, jobs=2)
+    assert tables(out) == tables(tmp_path / "full")
+
+
+def test_different_sweep_refused(tmp_path, reference):
+    import shutil
+
+    out = tmp_path / "other"
+    shutil.copytree(reference, out)
+    with pytest.raises(ScenarioError, match="different sweep .*grid"):
+        small(out, sets=["robots.count=12,20"])
+    with pytest.raises(ScenarioError, match="different sweep .*base_seed"):
+        small(out, seed=5)
+    # more trials of the same sweep extend it
+    res = small(out, trials=5)
+    assert (res.ran, res.skipped) == (2, 8)
+
+
+def test_parse_set_and_bad_input():
+    assert parse_set(["a.b=1,2.5,true,x", "c=[1, 2],[3, 4]"]) == {
+        "a.b": [1, 2.5, True, "x"], "c": [[1, 2], [3, 4]]}
+    cfg = make_spec(SMALL, 2).config
+    with pytest.raises(ScenarioError, match="did you mean 'selection'"):
+        parse_set(["leaders.selectio=optimal"], cfg)
+    with pytest.raises(ScenarioError, match="key=value"):
+        parse_set(["robots.count"])
+    with pytest.raises(ScenarioError, match="use --seed"):
+        parse_set(["seed=1,2"])
+    with pytest.raises(ScenarioError, match="repeated"):
+        parse_set(["robots.count=3,3"])
+    with pytest.raises(ScenarioError, match="robots.count"):
+        make_spec(SMALL, 2, sets=["robots.count=abc"])
+    with pytest.raises(ScenarioError, match="trials"):
+        make_spec(SMALL, 0)
+    with pytest.raises(ScenarioError, match="did you mean 'dask'"):
+        run_sweep(SMALL, 1, "unused", backend="dsk")
+
+
+def test_cli_sweep_and_errors(tmp_path):
+    def cli(*args):
+        return subprocess.run([sys.executable, "-m", "rendezvous", *args], capture_output=True,
+                              text=True, timeout=120)
+
+    p = cli("sweep", SMALL, "--trials", "2", "--set", "robots.count=12", "--out",
+            str(tmp_path / "s"), "--no-progress")
+    assert p.returncode == 0, p.stderr
+    assert "| 12 | 2/2 |" in p.stdout and "2 trials run" in p.stdout
+    assert (tmp_path / "s" / "convergence.png").exists()
+    assert (tmp_path / "s" / "deployment.png").exists()
+    p = cli("sweep", SMALL, "--trials", "2", "--set", "robots.cont=3", "--out", str(tmp_path / "x"))
+    assert p.returncode == 2 and "did you mean 'count'" in p.stderr and "Traceback" not in p.stderr
+    p = cli("sweep", SMALL, "--trials", "2", "--backend", "spark", "--out", str(tmp_path / "x"))
+    assert p.returncode == 2 and "unknown backend" in p.stderr
+
+
+def test_scenario5_table3_columns(tmp_path):
+    res = run_sweep("scenario5", 2, tmp_path / "s5", sets=["leaders.selection=optimal,random"],
+                    jobs=2)
+    md = (tmp_path / "s5" / "aggregate.md").read_text()
+    assert "| optimal | 2/2 |" in md and "| 1160 | 134 | 1234 | 129 |" in md
+    assert "| 1747 | 584 | 2316 | 751 |" in md
+    agg = {r["leaders.selection"]: r for r in res.aggregate}
+    assert agg["optimal"]["max_robots_inside_obstacle"] is not None
+    assert (tmp_path / "s5" / "convergence.png").stat().st_size > 1000
+
+
+def test_missing_extra_message(monkeypatch, tmp_path):
+    import builtins
+
+    real = builtins.__import__
+
+    def fake(name, *a, **k):
+        if name.split(".")[0] in ("ray", "distributed"):
+            raise ImportError(name)
+        return real(name, *a, **k)
+
+    monkeypatch.setattr(builtins, "__import__", fake)
+    with pytest.raises(MissingExtraError, match=r"rendezvous\[ray\]"):
+        small(tmp_path / "r", trials=1, backend="ray")
+    with pytest.raises(MissingExtraError, match=r"rendezvous\[dask\]"):
+        small(tmp_path / "d", trials=1, backend="dask")
+
+
+# -------------------------------------------------------------- cluster backends --
+@pytest.fixture(scope="module")
+def ray_cluster():
+    ray = pytest.importorskip("ray", reason="the 'ray' extra is not installed")
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    yield ray
+    ray.shutdown()
+
+
+@pytest.fixture(scope="module")
+def dask_client():
+    distributed = pytest.importorskip("distributed", reason="the 'dask' extra is not installed")
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                       dashboard_address=None)
+    client = distributed.Client(cluster)
+    yield client
+    client.close()
+    cluster.close()
+
+
+def test_ray_backend_same_tables(ray_cluster, tmp_path, reference):
+    res = small(tmp_path / "ray", backend="ray", jobs=2)
+    assert res.ran == 8
+    assert tables(tmp_path / "ray") == tables(reference)
+
+
+def test_dask_backend_same_tables(dask_client, tmp_path, reference):
+    res = small(tmp_path / "dask", backend="dask", jobs=2)
+    assert res.ran == 8
+    assert tables(tmp_path / "dask") == tables(reference)
