@@ -194,3 +194,14 @@ def test_save_load_keeps_obstacles(tmp_path):
     assert back.obstacles == r.obstacles
     assert np.array_equal(back.inside_obstacle, r.inside_obstacle)
     assert back.to_dict() == r.to_dict()
+
+
+def test_plots_show_obstacles():
+    from rendezvous import plotting
+
+    r = rv.run("scenario5", seed=0)
+    ax = plotting.plot_trajectories(r)
+    assert len(ax.patches) == 6
+    s = rv.setup("scenario5", seed=0)
+    ax = plotting.plot_deployment(s.positions, s.graph, s.obstacles, arena=((0, 50), (0, 50)))
+    assert len(ax.patches) == 6 and len(ax.collections) >= 2
