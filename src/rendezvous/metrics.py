@@ -155,7 +155,22 @@ def _connected_line_of_sight(q, adj, seed, member, obstacles):
 
 
 def _connected_steps(adj, seed, member):
-    """``(T, M)``: each group connected in ``adj (T, N, N)``, by reachability from its leader."""
+    """``(T, M)``: each group connected in ``adj (T, N, N)``, by reachability from its leader.
+
+    The graph changes only when a pair crosses ``S_R``, so runs of identical consecutive
+    adjacency matrices are solved once.
+    """
+    t_count = adj.shape[0]
+    flat = adj.reshape(t_count, -1)
+    new = np.ones(t_count, dtype=bool)
+    new[1:] = (flat[1:] != flat[:-1]).any(axis=1)
+    if not new.all():
+        state = np.cumsum(new) - 1
+        return _reachable_groups(adj[new], seed, member)[state]
+    return _reachable_groups(adj, seed, member)
+
+
+def _reachable_groups(adj, seed, member):
     n = adj.shape[1]
     a = adj.astype(np.float32)
     reach = np.broadcast_to(seed, (adj.shape[0], n)).copy()

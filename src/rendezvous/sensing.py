@@ -133,7 +133,7 @@ class Sensor:
         """Position of ``targets[e]`` in the frame of ``observers[e]``, shape ``(E, 2)``."""
         q = self._q
         if self.frames is None:
-            rel = np.take(q, targets, axis=0) - np.take(q, observers, axis=0)
+            rel = q.take(targets, axis=0) - q.take(observers, axis=0)
         else:
             o = self.frames.origin[observers]
             c = self._c[observers]
@@ -160,7 +160,7 @@ class Sensor:
         """
         if self.frames is None and not self.strict_range:
             # np.take gathers rows several times faster than fancy indexing
-            r = np.take(self._q, b, axis=0) - np.take(self._q, a, axis=0)
+            r = self._q.take(b, axis=0) - self._q.take(a, axis=0)
             return r, -r
         return self.relative(a, b), self.relative(b, a)
 

@@ -239,7 +239,7 @@ class Simulation:
 
     def _measure(self, k: int) -> float:
         q = self.q
-        d = np.take(q, self._counted_idx, axis=0) - np.take(q, self._counted_root, axis=0)
+        d = q.take(self._counted_idx, axis=0) - q.take(self._counted_root, axis=0)
         x = d[:, 0]
         y = d[:, 1]
         dl = np.sqrt(x * x + y * y)
@@ -256,7 +256,7 @@ class Simulation:
         kids = np.flatnonzero(parent >= 0)
         if not kids.size:
             return 0.0
-        e = np.take(q, kids, axis=0) - np.take(q, parent[kids], axis=0)
+        e = q.take(kids, axis=0) - q.take(parent[kids], axis=0)
         return float(np.sqrt((e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1]).max()))
 
     # ------------------------------------------------------------------------ step --
