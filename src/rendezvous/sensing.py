@@ -174,12 +174,17 @@ class Sensor:
 
     # model = which measurements exist; the base class is the exact model
     model = "exact"
+    # the world's obstacles, set by the engine: a robot detects only what it can see (R19)
+    obstacles = None
 
     def neighbor_pairs(self, obstacles=None) -> tuple[np.ndarray, np.ndarray]:
-        """Who detects whom (``S_R``-disk graph): ``(observer, target)``, both directions,
-        sorted by observer then target.  Available under every sensing model."""
+        """Who detects whom (``S_R``-disk graph, line of sight with the engine's obstacles,
+        R19): ``(observer, target)``, both directions, sorted by observer then target.
+        Available under every sensing model."""
         from .graph import disk_edges
 
+        if obstacles is None:
+            obstacles = self.obstacles
         e = disk_edges(self._q, self.sensing_range, obstacles)
         obs = np.concatenate([e[:, 0], e[:, 1]])
         tgt = np.concatenate([e[:, 1], e[:, 0]])

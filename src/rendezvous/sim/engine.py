@@ -157,6 +157,7 @@ class Simulation:
         self.sensor = make_sensor(
             self.sensing, self.sensing_range, self.frames, self.strict_range, self.rng
         )
+        self.sensor.obstacles = self.obstacles
         problem = Problem(
             n_robots=n,
             leaders=self.forest.leaders.copy(),
