@@ -146,3 +146,23 @@ def test_no_event_runs_are_unchanged():
     assert r.k_stop == 428 and round(r.d_sum, 2) == 25.37
     d = r.to_dict()
     assert d["events"] == [] and d["regenerations"] == [] and d["orphans"] == []
+
+
+def test_misspelled_event_kind_gets_a_hint():
+    msg = _err(with_events([{"t": 5, "kind": "mobilty_fault", "robot": 1}]))
+    assert "did you mean 'mobility_fault'" in msg
+
+
+def test_events_are_checked_in_time_order_not_file_order():
+    # listed backwards in time: the reconnection (t = 100) comes after the fault (t = 25)
+    ev = [{"t": 100, "kind": "reconnect", "robot": 2}, {"t": 25, "kind": "comm_fault", "robot": 2}]
+    r = rv.run(with_events(ev))
+    kinds = [(e["kind"], e["t"]) for e in r.to_dict()["events"]] if "events" in r.to_dict() else None
+    assert kinds == [("comm_fault", 25), ("reconnect", 100)]
+    # a reconnection listed before a later fault is refused, whatever the file order
+    bad = [{"t": 100, "kind": "comm_fault", "robot": 2}, {"t": 25, "kind": "reconnect", "robot": 2}]
+    assert "not disconnected" in _err(with_events(bad))
+    # a recovery listed first but scheduled before the failure is refused
+    bad = [{"t": 100, "kind": "link_failure", "link": [1, 2]},
+           {"t": 25, "kind": "link_recovery", "link": [2, 1]}]
+    assert "has not failed" in _err(with_events(bad))

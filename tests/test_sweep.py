@@ -82,10 +82,30 @@ def test_resume_after_deleting_trials(tmp_path, reference):
     assert not list((out / "trials").glob(".*.tmp"))
 
 
+def _children(pid):
+    kids = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            kids.append(int(stat.parent.name))
+    return kids
+
+
+def _alive(pid):
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state not in ("Z", "X")
+
+
 def test_resume_after_kill(tmp_path):
     out = tmp_path / "killed"
     cmd = [sys.executable, "-m", "rendezvous", "sweep", "scenario5", "--trials", "8",
-           "--no-progress", "--no-figures", "--out", str(out)]
+           "--jobs", "2", "--no-progress", "--no-figures", "--out", str(out)]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 60
     while time.time() < deadline:
@@ -93,9 +113,15 @@ def test_resume_after_kill(tmp_path):
         if len(done) >= 2:
             break
         time.sleep(0.05)
+    workers = _children(proc.pid)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     n_done = len(list((out / "trials").glob("*.json")))
+    # the pool's workers notice and end themselves: nothing is left running
+    deadline = time.time() + 10
+    while time.time() < deadline and any(_alive(w) for w in workers):
+        time.sleep(0.1)
+    assert workers and not any(_alive(w) for w in workers)
     assert 2 <= n_done < 8, "the kill should land mid-way"
     resumed = run_sweep("scenario5", 8, out, figures=False)
     assert resumed.skipped == n_done and resumed.ran == 8 - n_done

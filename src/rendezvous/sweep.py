@@ -29,6 +29,7 @@ import csv
 import io
 import itertools
 import json
+import os
 import math
 import re
 import time
@@ -291,7 +292,8 @@ def _local(tasks, jobs, on_done):
 
     # fork is cheap and safe here: workers only run pure trial functions
     ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_exit_with_parent,
+                             initargs=(os.getpid(),)) as pool:
         futures = [pool.submit(_run_task, t) for t in tasks]
         try:
             for f in as_completed(futures):
@@ -300,6 +302,23 @@ def _local(tasks, jobs, on_done):
             for f in futures:
                 f.cancel()
             raise
+
+
+def _exit_with_parent(parent_pid: int, period: float = 0.5) -> None:
+    """Pool initializer: a worker ends itself once the sweep process is gone.
+
+    A sweep killed with SIGKILL cannot shut its pool down; without this its workers
+    would live on, re-parented, waiting for work that never comes.
+    """
+    import threading
+    import time
+
+    def watch():
+        while os.getppid() == parent_pid:
+            time.sleep(period)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
 
 
 def _ray(tasks, jobs, on_done, address=None):

@@ -24,6 +24,7 @@ Example (the Scenario 2 preset with M = 3)::
 from __future__ import annotations
 
 import inspect
+import re
 import typing
 from typing import Any, Literal
 
@@ -410,6 +411,9 @@ def format_validation_error(exc: ValidationError, source: str = "scenario") -> s
         text = first["msg"].removeprefix("Value error, ")
         got = first.get("input")
         shown = "" if isinstance(got, (dict, list)) or got is None else f" (got {got!r})"
+        if first["type"] == "literal_error" and isinstance(got, str):
+            choices = re.findall(r"'([^']*)'", str(first.get("ctx", {}).get("expected", "")))
+            shown += did_you_mean(got, choices)
         msg = f"{source}: {where}: {text}{shown}" if loc else f"{source}: {text}"
     if len(errors) > 1:
         msg += f" [and {len(errors) - 1} more problem(s)]"

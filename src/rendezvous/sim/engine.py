@@ -408,8 +408,8 @@ class Simulation:
                 if self.root[i] >= 0 and self.root[i] == self.root[j]:
                     affected.add(int(self.root[i]))
             elif kind == "reconnect":
-                if not self.comm_down[r]:  # already back (cannot happen after validation)
-                    continue
+                if not self.comm_down[r]:  # resolve_events checks the schedule in time order
+                    raise RuntimeError(f"internal error: reconnect of robot {r}, which is connected")
                 self.comm_down[r] = False
                 self.active[r] = True
                 m = self.home_group[r]

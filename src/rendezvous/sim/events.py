@@ -40,7 +40,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import ScenarioError
+from ..errors import ScenarioError, did_you_mean
 
 __all__ = [
     "KINDS",
@@ -208,7 +208,8 @@ def resolve_events(
         Events must act within the run: ``t < k_max``.
     rng : numpy Generator
         Draws ``robot: random`` (uniform among non-leaders not named by any other robot
-        event) and the sinusoids of mobility faults, in list order.
+        event) and the sinusoids of mobility faults, in time order (ties in list
+        order); the events are checked in that order too.
     leader_policy : {"off", "elect", "merge"}
         Faults on leaders are refused with ``off`` (the paper's setting).
     herding_groups : sequence of int
@@ -246,12 +247,20 @@ def resolve_events(
     for idx, s in enumerate(specs):
         t = _get(s, "t")
         kind = _get(s, "kind")
-        where = f"events[{idx}] ({kind} at t = {t})"
         if kind not in KINDS:
-            raise ScenarioError(f"events[{idx}]: unknown kind {kind!r}; use one of {', '.join(KINDS)}")
+            raise ScenarioError(
+                f"events[{idx}]: unknown kind {kind!r}{did_you_mean(str(kind), KINDS)}; "
+                f"use one of {', '.join(KINDS)}"
+            )
         if not isinstance(t, (int, np.integer)) or isinstance(t, bool) or t < 0:
-            raise ScenarioError(f"{where}: t must be a non-negative integer step")
-        t = int(t)
+            raise ScenarioError(f"events[{idx}] ({kind} at t = {t}): t must be a non-negative integer step")
+    # the state machine below follows time, not the order of the file (ties: file order)
+    order = sorted(range(len(specs)), key=lambda i: (int(_get(specs[i], "t")), i))
+    for idx in order:
+        s = specs[idx]
+        t = int(_get(s, "t"))
+        kind = _get(s, "kind")
+        where = f"events[{idx}] ({kind} at t = {t})"
         if k_max is not None and t >= k_max:
             raise ScenarioError(
                 f"{where}: acts from step {t + 1} (R15), beyond k_max = {k_max}; "
