@@ -145,6 +145,16 @@ def plot_fault_trajectories(result, ax=None, title: str | None = None):
     return ax
 
 
+_EVENT_STYLE = {
+    "mobility_fault": ("tab:red", "--"),
+    "comm_fault": ("tab:orange", ":"),
+    "reconnect": ("tab:green", "-."),
+    "link_failure": ("tab:purple", ":"),
+    "link_recovery": ("tab:purple", "-."),
+    "herding_start": ("tab:blue", "--"),
+}
+
+
 def plot_fault_convergence(result, ax=None, log: bool = False):
     """Fig. 7 style: ``L(k)`` over the counted (non-faulty) robots, events marked."""
     plt = _plt()
@@ -155,8 +165,8 @@ def plot_fault_convergence(result, ax=None, log: bool = False):
     text: dict[int, list[str]] = {}
     for e in result.events:
         lab = e["kind"]
-        ax.axvline(e["step"], color="C3" if "fault" in lab else "C2", ls=":", lw=1,
-                   label=None if lab in seen else lab)
+        color, ls = _EVENT_STYLE.get(lab, ("0.4", ":"))
+        ax.axvline(e["step"], color=color, ls=ls, lw=1, label=None if lab in seen else lab)
         seen.add(lab)
         text.setdefault(e["step"], []).append(f"{lab.split('_')[0]} {e.get('robot', '')}".strip())
     for step, parts in text.items():
@@ -194,9 +204,15 @@ def plot_snapshots(results, steps=(100, 200, 300), axes=None, labels=None):
                     ax.plot(tr[:, i, 0], tr[:, i, 1], color=col[i], lw=0.8)
                 now = tr[-1]
                 ax.scatter(now[:, 0], now[:, 1], c=col, s=12, zorder=3)
+            else:
+                now = q0
             ax.scatter(q0[:, 0], q0[:, 1], facecolors="none", edgecolors=col, s=25, lw=0.8)
-            ax.scatter(q0[r.leaders, 0], q0[r.leaders, 1], c=[colors[i] for i in
-                       range(len(r.leaders))], s=70, edgecolors="k", zorder=4)
+            # leaders: hollow where they started, solid where they are at t
+            lead_col = [colors[i] for i in range(len(r.leaders))]
+            ax.scatter(q0[r.leaders, 0], q0[r.leaders, 1], facecolors="none",
+                       edgecolors=lead_col, s=70, lw=1.5, zorder=4)
+            ax.scatter(now[r.leaders, 0], now[r.leaders, 1], c=lead_col, s=70,
+                       edgecolors="k", zorder=4)
             for i, g in enumerate(r.herding_goals or []):
                 if g is not None:
                     ax.scatter(*g, marker="*", s=180, color=colors[i], edgecolors="k", zorder=5)
@@ -219,8 +235,10 @@ def plot_obstacles(obstacles, ax, **style):
     return ax
 
 
-def plot_deployment(positions, graph, obstacles=None, ax=None, arena=None, title=None):
-    """A deployment with its sensing links and obstacles (the paper's Fig. 9 style)."""
+def plot_deployment(positions, graph, obstacles=None, ax=None, arena=None, title=None,
+                    leaders=None):
+    """A deployment with its sensing links and obstacles (the paper's Fig. 9 style);
+    ``leaders``, when given, are drawn solid."""
     import scipy.sparse as sp
 
     plt = _plt()
@@ -237,6 +255,10 @@ def plot_deployment(positions, graph, obstacles=None, ax=None, arena=None, title
     plot_obstacles(obstacles, ax)
     ax.scatter(q[:, 0], q[:, 1], facecolors="none", edgecolors="tab:blue", s=22, lw=1.0,
                zorder=3, label="robots")
+    if leaders is not None and len(leaders):
+        lead = np.asarray(leaders, dtype=int)
+        ax.scatter(q[lead, 0], q[lead, 1], c="tab:blue", edgecolors="k", s=70, zorder=4,
+                   label="leaders")
     if arena is not None:
         ax.set_xlim(*arena[0])
         ax.set_ylim(*arena[1])
@@ -247,10 +269,12 @@ def plot_deployment(positions, graph, obstacles=None, ax=None, arena=None, title
     return ax
 
 
-def save_deployment(positions, graph, obstacles, path, arena=None, title=None) -> None:
+def save_deployment(positions, graph, obstacles, path, arena=None, title=None,
+                    leaders=None) -> None:
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6, 6))
-    plot_deployment(positions, graph, obstacles, ax=ax, arena=arena, title=title)
+    plot_deployment(positions, graph, obstacles, ax=ax, arena=arena, title=title,
+                    leaders=leaders)
     save_figure(fig, path)
     plt.close(fig)
 

@@ -597,7 +597,8 @@ def write_figures(out: Path, spec: SweepSpec, records: list[dict]) -> list[Path]
     p = out / "deployment.png"
     plotting.save_deployment(s.positions, s.graph, s.obstacles, p,
                              arena=(spec.config["arena"]["x"], spec.config["arena"]["y"]),
-                             title=f"{spec.config.get('name')}, trial 0 (seed {spec.seeds[0]})")
+                             title=f"{spec.config.get('name')}, trial 0 (seed {spec.seeds[0]})",
+                             leaders=s.forest.leaders)
     paths.append(p)
     return paths
 
