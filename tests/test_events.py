@@ -166,3 +166,18 @@ def test_events_are_checked_in_time_order_not_file_order():
     bad = [{"t": 100, "kind": "link_failure", "link": [1, 2]},
            {"t": 25, "kind": "link_recovery", "link": [2, 1]}]
     assert "has not failed" in _err(with_events(bad))
+
+
+def test_a_failed_link_is_not_sensed_by_the_baselines():
+    # consensus on a triangle: while link 1-2 is down, robot 1 reacts to robot 0 only
+    data = {
+        "robots": {"max_speed": 10.0, "sensing_range": 2.0,
+                   "deployment": {"kind": "explicit", "positions": [[0, 0], [1, 0], [0.5, 0.8]]}},
+        "leaders": {"ids": [0]},
+        "controller": {"name": "consensus"},
+        "merge_radius": 0.01, "k_max": 5,
+        "events": [{"t": 0, "kind": "link_failure", "link": [2, 1]}],
+    }
+    r = rv.run(data)
+    step = r.trajectory[1, 1] - r.trajectory[0, 1]
+    assert np.allclose(step / np.linalg.norm(step), [-1.0, 0.0])

@@ -162,9 +162,12 @@ def test_inside_obstacle_keys_full_and_summary():
     assert d["max_robots_inside_obstacle"] == int(r.inside_obstacle.max())
     assert d["steps_with_robot_inside_obstacle"] == int((r.inside_obstacle > 0).sum())
     s = load_scenario("scenario5", {"output.record": "summary"})
-    d2 = rv.run(s, seed=0).to_dict()
-    assert d2["inside_obstacle_checked"] == "final_positions"
-    assert d2["steps_with_robot_inside_obstacle"] is None
+    r2 = rv.run(s, seed=0)
+    d2 = r2.to_dict()
+    # without a trajectory the engine counts during the run: the same per-step figures
+    assert d2["inside_obstacle_checked"] == "every_step"
+    assert np.array_equal(r2.inside_obstacle, r.inside_obstacle)
+    assert d2["steps_with_robot_inside_obstacle"] == d["steps_with_robot_inside_obstacle"]
     assert d2["k_stop"] == d["k_stop"] and d2["d_sum"] == d["d_sum"]
     plain = rv.run(tiny_scenario()).to_dict()
     assert plain["n_obstacles"] == 0 and plain["inside_obstacle_checked"] is None

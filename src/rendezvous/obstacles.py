@@ -248,18 +248,21 @@ class Obstacles:
 
 
 # ------------------------------------------------------------------ run results --
-def obstacle_fields(obstacles: Obstacles | None, trajectory, final_positions) -> dict:
+def obstacle_fields(obstacles: Obstacles | None, trajectory, final_positions,
+                    counted=None) -> dict:
     """The obstacle fields of a :class:`~rendezvous.results.RunResult`.
 
-    ``inside_obstacle`` (K+1,) counts robots inside an obstacle after each step, computed
-    after the run from the trajectory in one vectorized call; with summary recording (no
-    trajectory) only ``inside_obstacle_final``, the count at the final positions, exists.
+    ``inside_obstacle`` (K+1,) counts robots inside an obstacle after each step: computed
+    after the run from the trajectory in one vectorized call, or, with summary recording
+    (no trajectory), taken from ``counted``, the engine's count during the run.
+    ``inside_obstacle_final`` is the count at the final positions.
     """
     if obstacles is None:
         return {}
+    inside = counted if trajectory is None else obstacles.count_inside(trajectory)
     return {
         "obstacles": obstacles.to_list(),
-        "inside_obstacle": None if trajectory is None else obstacles.count_inside(trajectory),
+        "inside_obstacle": inside,
         "inside_obstacle_final": int(obstacles.contains(final_positions).sum()),
     }
 
@@ -267,10 +270,10 @@ def obstacle_fields(obstacles: Obstacles | None, trajectory, final_positions) ->
 def obstacle_summary(result) -> dict:
     """JSON keys about obstacles (stable; present with and without obstacles).
 
-    ``inside_obstacle_checked`` says what was checked: ``"every_step"`` (full recording),
-    ``"final_positions"`` (summary recording: ``max_robots_inside_obstacle`` is then the
-    final count and ``steps_with_robot_inside_obstacle`` is ``null``), or ``null`` (no
-    obstacles).
+    ``inside_obstacle_checked`` says what was checked: ``"every_step"`` (from the
+    trajectory, or counted during a summary-recorded run), ``"final_positions"`` (only the
+    final count is known: ``max_robots_inside_obstacle`` is then the final count and
+    ``steps_with_robot_inside_obstacle`` is ``null``), or ``null`` (no obstacles).
     """
     polys = getattr(result, "obstacles", None)
     inside = getattr(result, "inside_obstacle", None)

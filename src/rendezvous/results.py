@@ -258,7 +258,9 @@ class RunResult:
             seed=seed if seed is not None else (sim.seed if isinstance(sim.seed, int) else None),
             config=dict(config or {}),
             wall_time=wall_time,
-            **obstacle_fields(obstacles, traj, sim.q),
+            **obstacle_fields(obstacles, traj, sim.q,
+                              counted=None if getattr(sim, "inside_obstacle", None) is None
+                              else sim.inside_obstacle[: k_end + 1].copy()),
             **ev,
         )
 

@@ -176,6 +176,8 @@ class Sensor:
     model = "exact"
     # the world's obstacles, set by the engine: a robot detects only what it can see (R19)
     obstacles = None
+    # links taken down by link-failure events, (L, 2) with i < j, set by the engine
+    failed_links = None
 
     def neighbor_pairs(self, obstacles=None) -> tuple[np.ndarray, np.ndarray]:
         """Who detects whom (``S_R``-disk graph, line of sight with the engine's obstacles,
@@ -186,6 +188,10 @@ class Sensor:
         if obstacles is None:
             obstacles = self.obstacles
         e = disk_edges(self._q, self.sensing_range, obstacles)
+        if self.failed_links is not None and len(e):
+            n = self._q.shape[0]
+            down = self.failed_links[:, 0] * n + self.failed_links[:, 1]
+            e = e[~np.isin(e[:, 0] * n + e[:, 1], down)]
         obs = np.concatenate([e[:, 0], e[:, 1]])
         tgt = np.concatenate([e[:, 1], e[:, 0]])
         order = np.lexsort((tgt, obs))

@@ -405,7 +405,7 @@ def _check_folder(out: Path, spec: SweepSpec) -> None:
     if json.loads(json.dumps(mine)) != theirs:
         diff = [k for k in mine if json.loads(json.dumps(mine[k])) != theirs.get(k)]
         raise ScenarioError(
-            f"{out} holds a different sweep (its {', '.join(diff)} differ): resume it with the "
+            f"{out} holds a different sweep (its {', '.join(diff)} {'differs' if len(diff) == 1 else 'differ'}): resume it with the "
             "same scenario, --set and --seed, or use a new --out"
         )
 

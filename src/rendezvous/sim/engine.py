@@ -175,6 +175,11 @@ class Simulation:
         self.lyapunov = np.full(k1, np.nan)
         self.max_parent_distance = np.full(k1, np.nan)
         self.max_distance_to_leader = np.full(k1, np.nan)
+        # without a trajectory, robots inside an obstacle are counted during the run
+        self.inside_obstacle = (
+            np.zeros(k1, dtype=np.intp)
+            if self.trajectory is None and self.obstacles is not None else None
+        )
         self.path_length = np.zeros(n)
         self.handovers: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]] = []
         self.k_stop: int | None = None
@@ -248,8 +253,10 @@ class Simulation:
         dmax = dl.max() if dl.size else 0.0
         self.max_distance_to_leader[k] = dmax
         if self.trajectory is None:
-            # no trajectory to compute it from afterwards: measure it now (R13)
+            # no trajectory to compute it from afterwards: measure it now (R13, R19)
             self.max_parent_distance[k] = self._parent_distance(q, self.parent)
+            if self.inside_obstacle is not None:
+                self.inside_obstacle[k] = self.obstacles.contains(q).sum()
         return dmax
 
     @staticmethod
@@ -405,6 +412,10 @@ class Simulation:
                     self.failed_links.add((i, j))
                 else:
                     self.failed_links.discard((i, j))
+                self.sensor.failed_links = (
+                    np.array(sorted(self.failed_links), dtype=np.intp).reshape(-1, 2)
+                    if self.failed_links else None
+                )
                 if self.root[i] >= 0 and self.root[i] == self.root[j]:
                     affected.add(int(self.root[i]))
             elif kind == "reconnect":
