@@ -1,6 +1,8 @@
 # A Scenario 1 set-up (N = 10) driven by the user controller in custom_controller.py.
 # The controller is named by import path: module 'custom_controller' (this folder must be
 # on the Python path) and class 'CentroidPursuit'; its parameters sit beside the name.
+# It does not preserve connectivity: with seed 0 it loses it and does not converge
+# (see docs/controllers.md); try --seed 2.
 name: custom_controller_n10
 description: Scenario 1, N = 10, with a user-defined centroid-pursuit controller.
 seed: 0

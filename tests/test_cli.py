@@ -101,3 +101,36 @@ def test_delayed_progress_bar_appears_only_after_the_delay():
     off = DelayedProgress("x", delay=0.0, enabled=False)
     off(10, 100)
     assert off.bar is None
+
+
+def test_error_text_is_printed_verbatim_not_as_markup(tmp_path):
+    bad = tmp_path / "arena.yaml"
+    data = tiny_scenario()
+    data["arena"] = {"x": [1, 0], "y": [0, 1]}
+    bad.write_text(yaml.safe_dump(data))
+    p = cli("run", str(bad))
+    assert p.returncode == 2 and "x: [x0, x1], y: [y0, y1]" in p.stderr
+    p = cli("run", "nosuch[/x]")
+    assert p.returncode == 2 and "Traceback" not in p.stderr and "nosuch[/x]" in p.stderr
+
+
+def test_bad_out_folder_fails_before_the_run(tmp_path):
+    f = tmp_path / "file.txt"
+    f.write_text("x")
+    p = cli("run", "scenario1_n10", "--out", str(f))
+    assert p.returncode == 2 and "is a file, not a folder" in p.stderr
+    assert "Traceback" not in p.stderr
+
+
+def test_result_files_are_readable_by_others(tmp_path):
+    import os
+    import stat
+
+    from rendezvous.io import atomic_write_text
+
+    old = os.umask(0o022)
+    try:
+        atomic_write_text(tmp_path / "a.txt", "hi")
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE(os.stat(tmp_path / "a.txt").st_mode) == 0o644

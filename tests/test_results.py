@@ -35,14 +35,23 @@ def test_metrics_recomputed_from_the_trajectory_agree(result):
 
 def test_parent_at_replays_handovers(result):
     r = result
-    assert np.array_equal(r.parent_at(0), r.initial_parent) or r.handover_k.min() == 0
+    assert r.handover_k.size and r.handover_k.min() >= 1  # hand-overs happen in steps
+    assert np.array_equal(r.parent_at(0), r.initial_parent)
     assert np.array_equal(r.parent_at(r.steps), r.final_parent)
+    k = int(r.handover_k[0])
+    before, after = r.parent_at(k - 1), r.parent_at(k)
+    moved = r.handover_robot[r.handover_k == k]
+    assert (after[moved] == r.handover_new[r.handover_k == k]).all()
+    assert (before[moved] == r.handover_old[r.handover_k == k]).all()
 
 
 def test_to_pandas_and_plots(result):
     df = result.to_pandas()
     assert len(df) == result.steps + 1 and {"k", "t", "lyapunov"} <= set(df.columns)
-    assert plot_trajectories(result) is not None
-    assert plot_convergence([result]) is not None
+    ax = plot_trajectories(result)
+    n_kids = int((result.initial_parent >= 0).sum())
+    assert len(ax.lines) == n_kids + result.n_robots  # tree links + one path per robot
+    ax = plot_convergence([result])
+    assert np.array_equal(ax.lines[0].get_ydata(), result.lyapunov)
     with pytest.raises(ValueError):
         result.plot("nope")

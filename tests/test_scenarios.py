@@ -100,7 +100,11 @@ def test_disconnected_initial_graph():
 
 def test_nan_and_duplicate_positions():
     data = tiny_scenario(**{"robots.deployment.positions": [[0, 0], [float("nan"), 0]]})
-    assert "non-finite" in _err(data) or "finite" in _err(data)
+    assert "positions.1.0: Input should be a finite number (got nan)" in _err(data)
+    with pytest.raises(ScenarioError, match="robot 1 has a non-finite position"):
+        from rendezvous.deployment import validate_positions
+
+        validate_positions([[0, 0], [np.nan, 1]])
     data = tiny_scenario(**{"robots.deployment.positions": [[0, 0], [0.5, 0], [0.5, 0]]})
     assert "robots 1 and 2 share the position" in _err(data)
 
@@ -140,3 +144,27 @@ def test_huge_full_trajectory_is_refused_with_advice():
     }
     with pytest.raises(ScenarioError, match="output.record: summary"):
         setup(data).simulation()
+
+
+def test_scenario_files_that_are_not_scenarios(tmp_path):
+    (tmp_path / "bin.yaml").write_bytes(b"\xff\xfe\x00robots")
+    with pytest.raises(ScenarioError, match="not a text"):
+        load_scenario(str(tmp_path / "bin.yaml"))
+    with pytest.raises(ScenarioError, match="is a folder"):
+        load_scenario(str(tmp_path))
+    for text in ("robots: 5\nleaders: {ids: [0]}\n", "robots: {deployment: {kind: file, file: 5}}\n"):
+        (tmp_path / "odd.yaml").write_text(text)
+        with pytest.raises(ScenarioError):
+            load_scenario(str(tmp_path / "odd.yaml"))
+
+
+def test_booleans_are_not_numbers():
+    assert "expected a number, not true" in _err(tiny_scenario(k_max=True))
+    assert "controller.safe_range: Input should be a valid number" in _err(
+        tiny_scenario(**{"controller.safe_range": "big"}))
+    assert "controller.safe_range" in _err(tiny_scenario(**{"controller.safe_range": True}))
+
+
+def test_abstract_controller_is_refused():
+    assert "does not implement step" in _err(
+        tiny_scenario(**{"controller.name": "rendezvous.controllers:Controller"}))

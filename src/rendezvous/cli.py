@@ -32,11 +32,28 @@ out = Console()
 
 @contextlib.contextmanager
 def user_errors():
+    """One line ``error: ...`` and exit status 2 for a user mistake, never a traceback."""
+    from rich.markup import escape
+
     try:
         yield
     except RendezvousError as exc:
-        err.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
+        err.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False, soft_wrap=True)
         raise typer.Exit(2) from None
+    except OSError as exc:  # an output folder that cannot be written, a full disk, ...
+        where = f": {exc.filename}" if getattr(exc, "filename", None) else ""
+        err.print(f"[bold red]error:[/] {escape(exc.strerror or str(exc))}{escape(where)}",
+                  highlight=False, soft_wrap=True)
+        raise typer.Exit(2) from None
+
+
+def _prepare_out(out_dir: Path | None) -> None:
+    """Create the output folder before a run, so a bad ``--out`` fails at once."""
+    if out_dir is None:
+        return
+    if out_dir.exists() and not out_dir.is_dir():
+        raise RendezvousError(f"--out {out_dir} is a file, not a folder")
+    out_dir.mkdir(parents=True, exist_ok=True)
 
 
 class DelayedProgress:
@@ -139,6 +156,7 @@ def run(
     from .api import run as run_api
 
     with user_errors():
+        _prepare_out(out_dir)
         progress = DelayedProgress(f"{scenario}", enabled=not no_progress)
         try:
             result = run_api(scenario, seed=seed, progress=progress)
@@ -170,6 +188,7 @@ def compare(
     from .compare import compare as compare_api
 
     with user_errors():
+        _prepare_out(out_dir)
         progress = DelayedProgress("compare", enabled=not no_progress)
         try:
             result = compare_api(scenario, algorithms=algorithms, deployments=deployments,

@@ -9,7 +9,19 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["atomic_write_bytes", "atomic_write_text", "atomic_write_json", "atomic_savez"]
+__all__ = ["publish", "atomic_write_bytes", "atomic_write_text", "atomic_write_json", "atomic_savez"]
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def publish(tmp: str, path: Path) -> None:
+    """Give a finished temporary file the usual permissions and move it into place."""
+    os.chmod(tmp, 0o666 & ~_umask())  # mkstemp creates files readable by the owner only
+    os.replace(tmp, path)
 
 
 def _atomic(path: Path, write) -> None:
@@ -21,7 +33,7 @@ def _atomic(path: Path, write) -> None:
             write(fh)
             fh.flush()
             os.fsync(fh.fileno())
-        os.replace(tmp, path)
+        publish(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)

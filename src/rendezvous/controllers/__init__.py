@@ -49,6 +49,8 @@ def get_controller_class(name: str) -> type[Controller]:
             raise ScenarioError(f"cannot import controller {name!r}: {exc}") from None
         if not (isinstance(obj, type) and issubclass(obj, Controller)):
             raise ScenarioError(f"{name!r} is not a rendezvous.controllers.Controller subclass")
+        if obj.step is Controller.step:
+            raise ScenarioError(f"{name!r} does not implement step(obs)")
         return obj
     try:
         return REGISTRY[name]

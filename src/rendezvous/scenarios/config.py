@@ -28,8 +28,15 @@ import re
 import typing
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
-from pydantic import field_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    TypeAdapter,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from ..errors import ScenarioError, did_you_mean
 
@@ -54,6 +61,16 @@ __all__ = [
 
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _no_booleans_for_numbers(cls, value, info):
+        # YAML's true/false would otherwise pass as 1/0 for a count or a distance
+        if isinstance(value, bool) and info.field_name in cls.model_fields:
+            ann = cls.model_fields[info.field_name].annotation
+            if ann is not bool and bool not in typing.get_args(ann):
+                raise ValueError(f"expected a number, not {str(value).lower()}")
+        return value
 
 
 class ArenaConfig(_Strict):
@@ -456,3 +473,20 @@ def check_controller_params(cfg: ControllerConfig, source: str = "scenario") -> 
         raise ScenarioError(
             f"{source}: controller {cfg.name!r} needs 'controller.{missing[0]}'"
         )
+    try:
+        hints = typing.get_type_hints(cls.__init__)
+    except Exception:  # a user's controller with unresolvable annotations: skip the check
+        hints = {}
+    for key, value in cfg.params.items():
+        hint = hints.get(key)
+        if hint is None:
+            continue
+        try:
+            TypeAdapter(hint).validate_python(value, strict=True)
+        except ValidationError as exc:
+            msg = exc.errors()[0]["msg"]
+            raise ScenarioError(
+                f"{source}: controller.{key}: {msg} (got {value!r})"
+            ) from None
+        except Exception:  # an annotation pydantic cannot check: leave it to the class
+            continue

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from importlib import resources
 from pathlib import Path
 
@@ -20,7 +21,9 @@ def list_presets() -> dict[str, str]:
     out = {}
     for p in sorted(PRESET_DIR.glob("*.yaml")):
         data = yaml.safe_load(p.read_text()) or {}
-        out[p.stem] = str(data.get("description", "")).strip().splitlines()[0] if data.get("description") else ""
+        text = " ".join(str(data.get("description") or "").split())
+        first = re.split(r"(?<!Sec)(?<!Fig)(?<!Eq)(?<!Tab)\.\s", text)[0]
+        out[p.stem] = first if first.endswith(".") or first == text else first + "."
     return out
 
 
@@ -54,20 +57,28 @@ def load_scenario(source, overrides: dict | None = None) -> Scenario:
             path = preset_path(str(source))
         label = path.name
         base = path.parent
+        if path.is_dir():
+            raise ScenarioError(f"{source} is a folder, not a scenario file")
         try:
-            data = yaml.safe_load(path.read_text())
+            data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        except UnicodeDecodeError:
+            raise ScenarioError(f"{label}: not a text (UTF-8) file") from None
+        except OSError as exc:
+            raise ScenarioError(f"{label}: cannot read: {exc.strerror or exc}") from None
         except yaml.YAMLError as exc:
             mark = getattr(exc, "problem_mark", None)
             where = f" at line {mark.line + 1}" if mark else ""
             raise ScenarioError(f"{label}: not valid YAML{where}: {getattr(exc, 'problem', exc)}") from None
     if data is None:
         raise ScenarioError(f"{label}: the scenario is empty")
-    if overrides:
+    if overrides and isinstance(data, dict):
         data = apply_overrides(data, overrides, label)
     if base is not None and isinstance(data, dict):
-        dep = (data.get("robots") or {}).get("deployment") or {}
-        if isinstance(dep, dict) and dep.get("file") and not Path(dep["file"]).is_absolute():
-            dep["file"] = str((base / dep["file"]).resolve())
+        robots = data.get("robots")
+        dep = robots.get("deployment") if isinstance(robots, dict) else None
+        f = dep.get("file") if isinstance(dep, dict) else None
+        if isinstance(f, str) and f and not Path(f).is_absolute():
+            dep["file"] = str((base / f).resolve())
     return parse_scenario(data, label)
 
 
