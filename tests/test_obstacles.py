@@ -229,3 +229,25 @@ def test_baseline_neighbours_respect_line_of_sight():
     step = sim.q[1] - q[1]
     toward_2 = (q[2] - q[1]) / np.linalg.norm(q[2] - q[1])
     assert np.allclose(step / np.linalg.norm(step), toward_2)  # robot 0 is not sensed
+
+
+def test_prefilter_never_drops_a_touching_segment():
+    """``near_segments`` is conservative: every segment shapely finds touching an obstacle
+    is near (so the line-of-sight test it guards is exact)."""
+    import shapely
+
+    from rendezvous.obstacles import Obstacles
+
+    obs = Obstacles([[[0, 0], [4, 0], [4, 1], [0, 1]], [[6, 6], [9, 7], [7, 9]], SQUARE])
+    rng = np.random.default_rng(0)
+    a = rng.uniform(-2, 12, (50000, 2))
+    b = a + rng.normal(0, 3, a.shape)
+    b[:500, 0] = a[:500, 0]  # vertical and horizontal segments too
+    b[500:1000, 1] = a[500:1000, 1]
+    lines = shapely.linestrings(np.stack([a, b], axis=1))
+    touching = np.zeros(len(a), dtype=bool)
+    for poly in obs.vertices:
+        touching |= shapely.intersects(lines, shapely.Polygon(poly))
+    near = obs.near_segments(a, b)
+    assert touching.any() and not (touching & ~near).any()
+    assert np.array_equal(obs.visible_segments(a, b), ~touching)

@@ -110,64 +110,78 @@ def group_connectivity(
 
 
 def _connectivity_dense(traj, root, leaders, r, obstacles=None):
+    """Batched over time on the same-group pairs only (edges never cross groups)."""
     t_count, n, _ = traj.shape
     same = (root[:, None] == root[None, :]) & (root[:, None] >= 0)
+    pi, pj = np.nonzero(np.triu(same, k=1))
     member = root[None, :] == leaders[:, None]  # (M, N)
     out = np.empty((t_count, leaders.size), dtype=bool)
     chunk = max(1, int(4_000_000 // max(n * n, 1)))
     seed = np.zeros(n, dtype=np.float32)
     seed[leaders] = 1.0
+    pairs = (pi, pj, n, seed, member)
     for s in range(0, t_count, chunk):
         q = traj[s : s + chunk]
-        dx = q[:, :, None, 0] - q[:, None, :, 0]
-        dy = q[:, :, None, 1] - q[:, None, :, 1]
-        adj = ((dx * dx + dy * dy) <= r * r) & same
+        d = q.take(pi, axis=1) - q.take(pj, axis=1)  # (T, P, 2)
+        linked = (d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1]) <= r * r  # (T, P)
         if obstacles is not None:
-            out[s : s + chunk] = _connected_line_of_sight(q, adj, seed, member, obstacles)
-            continue
-        out[s : s + chunk] = _connected_steps(adj, seed, member)
+            out[s : s + chunk] = _connected_line_of_sight(q, linked, pairs, obstacles)
+        else:
+            out[s : s + chunk] = _connected_pairs(linked, pairs)
     return out
 
 
-def _connected_line_of_sight(q, adj, seed, member, obstacles):
-    """:func:`_connected_steps` with line of sight (R19), batched over the chunk.
+def _connected_line_of_sight(q, linked, pairs, obstacles):
+    """:func:`_connected_pairs` with line of sight (R19), batched over the chunk.
 
-    Edges whose bounding box misses every obstacle's are clear.  A step whose groups are
-    connected by clear edges alone is connected; only the other steps test their
-    remaining edges against the obstacles (one shapely batch) and are checked again.
+    Links whose bounding box misses every obstacle's are clear.  A step whose groups are
+    connected by clear links alone is connected; only the other steps test their
+    remaining links against the obstacles (one shapely batch) and are checked again.
     """
-    t, i, j = np.nonzero(np.triu(adj, k=1))
+    pi, pj = pairs[0], pairs[1]
+    t, p = np.nonzero(linked)
+    i, j = pi[p], pj[p]
     near = obstacles.near_segments(q[t, i], q[t, j])
-    clear = adj.copy()
-    clear[t[near], i[near], j[near]] = False
-    clear[t[near], j[near], i[near]] = False
-    ok = _connected_steps(clear, seed, member)
+    clear = linked.copy()
+    clear[t[near], p[near]] = False
+    ok = _connected_pairs(clear, pairs)
     hard = ~ok.all(axis=1)
     if hard.any():
-        sel = near & hard[t]
-        ts, is_, js = t[sel], i[sel], j[sel]
-        vis = obstacles.visible_segments(q[ts, is_], q[ts, js])
-        clear[ts[vis], is_[vis], js[vis]] = True
-        clear[ts[vis], js[vis], is_[vis]] = True
+        sel = np.flatnonzero(near & hard[t])
+        # a link whose two robots stood still since the previous step (waiting parents,
+        # merged robots) keeps its line of sight: test each unchanged run once
+        order = sel[np.lexsort((t[sel], p[sel]))]
+        ts, ps, is_, js = t[order], p[order], i[order], j[order]
+        moved = np.ones(q.shape[:2], dtype=bool)
+        moved[1:] = (q[1:] != q[:-1]).any(axis=2)
+        fresh = np.ones(order.size, dtype=bool)
+        fresh[1:] = (ps[1:] != ps[:-1]) | (ts[1:] != ts[:-1] + 1)
+        fresh |= moved[ts, is_] | moved[ts, js]
+        first = np.flatnonzero(fresh)
+        vis_first = obstacles.visible_segments(q[ts[first], is_[first]], q[ts[first], js[first]])
+        vis = vis_first[np.cumsum(fresh) - 1]
+        clear[ts[vis], ps[vis]] = True
         steps = np.flatnonzero(hard)
-        ok[steps] = _connected_steps(clear[steps], seed, member)
+        ok[steps] = _connected_pairs(clear[steps], pairs)
     return ok
 
 
-def _connected_steps(adj, seed, member):
-    """``(T, M)``: each group connected in ``adj (T, N, N)``, by reachability from its leader.
+def _connected_pairs(linked, pairs):
+    """``(T, M)``: each group connected, from which same-group pairs are linked ``(T, P)``.
 
-    The graph changes only when a pair crosses ``S_R``, so runs of identical consecutive
-    adjacency matrices are solved once.
+    The graph changes only when a pair crosses ``S_R`` (or line of sight), so runs of
+    identical consecutive steps are solved once.
     """
-    t_count = adj.shape[0]
-    flat = adj.reshape(t_count, -1)
+    pi, pj, n, seed, member = pairs
+    t_count = linked.shape[0]
     new = np.ones(t_count, dtype=bool)
-    new[1:] = (flat[1:] != flat[:-1]).any(axis=1)
-    if not new.all():
-        state = np.cumsum(new) - 1
-        return _reachable_groups(adj[new], seed, member)[state]
-    return _reachable_groups(adj, seed, member)
+    new[1:] = (linked[1:] != linked[:-1]).any(axis=1)
+    rows = linked[new]
+    adj = np.zeros((rows.shape[0], n, n), dtype=bool)
+    adj[:, pi, pj] = rows
+    adj[:, pj, pi] = rows
+    solved = _reachable_groups(adj, seed, member)
+    return solved[np.cumsum(new) - 1]
 
 
 def _reachable_groups(adj, seed, member):

@@ -198,17 +198,41 @@ class Obstacles:
         return clear
 
     def near_segments(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Whether each segment's bounding box meets an obstacle's: ``(E,)`` bool.
+        """Whether each segment meets an obstacle's bounding box: ``(E,)`` bool.
 
-        A cheap numpy prefilter: a segment that is not near is certainly clear.
+        A cheap numpy prefilter (box-box overlap, then the exact segment-box slab test,
+        on boxes widened by a hair so that rounding never drops a touching segment): a
+        segment that is not near is certainly clear.
         """
         a = np.asarray(a, dtype=float).reshape(-1, 2)
         b = np.asarray(b, dtype=float).reshape(-1, 2)
         near = np.zeros(len(a), dtype=bool)
         lo = np.minimum(a, b)
         hi = np.maximum(a, b)
+        d = b - a
         for x0, y0, x1, y1 in self._bounds.tolist():  # loop over the few obstacles
-            near |= (lo[:, 0] <= x1) & (hi[:, 0] >= x0) & (lo[:, 1] <= y1) & (hi[:, 1] >= y0)
+            pad = 1e-9 * max(1.0, abs(x0), abs(x1), abs(y0), abs(y1))
+            x0, y0, x1, y1 = x0 - pad, y0 - pad, x1 + pad, y1 + pad
+            cand = np.flatnonzero(
+                (lo[:, 0] <= x1) & (hi[:, 0] >= x0) & (lo[:, 1] <= y1) & (hi[:, 1] >= y0)
+            )
+            if not cand.size:
+                continue
+            s_lo = np.zeros(cand.size)
+            s_hi = np.ones(cand.size)
+            for k, (c0, c1) in enumerate(((x0, x1), (y0, y1))):
+                ak = a[cand, k]
+                dk = d[cand, k]
+                flat = dk == 0.0
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    t0 = (c0 - ak) / dk
+                    t1 = (c1 - ak) / dk
+                inside = (ak >= c0) & (ak <= c1)
+                s_lo = np.maximum(s_lo, np.where(flat, np.where(inside, -np.inf, np.inf),
+                                                 np.minimum(t0, t1)))
+                s_hi = np.minimum(s_hi, np.where(flat, np.where(inside, np.inf, -np.inf),
+                                                 np.maximum(t0, t1)))
+            near[cand[s_lo <= s_hi]] = True
         return near
 
     def visible(self, positions: np.ndarray, edges: np.ndarray) -> np.ndarray:
