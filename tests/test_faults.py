@@ -118,3 +118,15 @@ def test_every_robot_converges_after_any_single_non_leader_fault(seed, n, kind, 
     assert r.counted[others].all() and not r.counted[robot]
     d = np.linalg.norm(r.final_positions[others] - r.final_positions[0], axis=1)
     assert (d <= r.merge_radius).all()
+
+
+def test_summary_recording_measures_connectivity_through_regenerations():
+    import rendezvous as rv
+    from rendezvous.scenarios import load_scenario
+
+    full = rv.run("scenario3", seed=3)
+    summ = rv.run(load_scenario("scenario3", {"output.record": "summary"}), seed=3)
+    assert summ.trajectory is None
+    assert np.array_equal(summ.group_connected, full.group_connected)
+    assert summ.to_dict()["group_graph_connected_every_step"] == \
+        full.to_dict()["group_graph_connected_every_step"]

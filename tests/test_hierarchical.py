@@ -94,7 +94,9 @@ def test_summary_recording_matches_full():
     q = random_connected(20, (0, 2.5), (0, 2.5), 0.8, rng)
     full = make_sim(q, [0, 7]).run()
     summ = make_sim(q, [0, 7], record="summary").run()
-    assert summ.trajectory is None and summ.group_connected is None
+    assert summ.trajectory is None
+    # group connectivity is measured during the run instead (a sparse graph per step)
+    assert np.array_equal(summ.group_connected, full.group_connected)
     assert summ.k_stop == full.k_stop
     assert np.array_equal(summ.final_positions, full.final_positions)
     assert np.array_equal(summ.lyapunov, full.lyapunov)

@@ -23,6 +23,7 @@ __all__ = [
     "stop_step",
     "path_lengths",
     "group_connectivity",
+    "connectivity_at",
     "group_connectivity_segments",
     "theorem3_ratio",
 ]
@@ -198,6 +199,12 @@ def _reachable_groups(adj, seed, member):
     # since edges never cross groups)
     missed = (~hit).astype(np.int32) @ member.T.astype(np.int32)  # (T, M)
     return missed == 0
+
+
+def connectivity_at(q, root, leaders, sensing_range, obstacles=None) -> np.ndarray:
+    """``(M,)``: each group's induced sensing graph connected at positions ``q`` (R13)."""
+    return _connectivity_sparse(q, np.asarray(root), np.asarray(leaders), sensing_range,
+                                obstacles)
 
 
 def _connectivity_sparse(q, root, leaders, r, obstacles):

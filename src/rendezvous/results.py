@@ -187,7 +187,10 @@ class RunResult:
         obstacles = getattr(sim, "obstacles", None)
         connected = None
         membership = getattr(sim, "membership", None)
-        if traj is not None:
+        if traj is None:
+            live = getattr(sim, "group_connected_live", None)
+            connected = None if live is None else live[: k_end + 1].copy()
+        else:
             if membership is not None and len(membership) > 1:
                 connected = group_connectivity_segments(traj, membership, sim.sensing_range,
                                                         obstacles=obstacles)

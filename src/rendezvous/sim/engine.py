@@ -36,10 +36,14 @@ import scipy.sparse as sp
 from ..controllers.base import Controller, Observation, Problem, row_norm, saturate
 from ..dynamics import SingleIntegrator
 from ..grouping import Forest, elect_leader, regenerate_groups
-from .events import EventSchedule, Herding, wander_velocity
+from ..metrics import connectivity_at
 from ..sensing import Frames, SensingModel, make_sensor
+from .events import EventSchedule, Herding, wander_velocity
 
-__all__ = ["Simulation", "StepInfo"]
+__all__ = ["Simulation", "StepInfo", "LIVE_CONNECTIVITY_LIMIT"]
+
+# summary recording measures group connectivity during the run up to this many robots
+LIVE_CONNECTIVITY_LIMIT = 5000
 
 
 @dataclass(frozen=True)
@@ -175,6 +179,12 @@ class Simulation:
         self.lyapunov = np.full(k1, np.nan)
         self.max_parent_distance = np.full(k1, np.nan)
         self.max_distance_to_leader = np.full(k1, np.nan)
+        # without a trajectory, each group's connectivity (R13) is measured during the run
+        # (one sparse graph per step) up to LIVE_CONNECTIVITY_LIMIT robots
+        self.group_connected_live = (
+            np.ones((k1, len(self.forest.leaders)), dtype=bool)
+            if self.trajectory is None and n <= LIVE_CONNECTIVITY_LIMIT else None
+        )
         # without a trajectory, robots inside an obstacle are counted during the run
         self.inside_obstacle = (
             np.zeros(k1, dtype=np.intp)
@@ -257,6 +267,13 @@ class Simulation:
             self.max_parent_distance[k] = self._parent_distance(q, self.parent)
             if self.inside_obstacle is not None:
                 self.inside_obstacle[k] = self.obstacles.contains(q).sum()
+            if self.group_connected_live is not None:
+                alive = np.flatnonzero(self.leaders_now >= 0)
+                if alive.size:
+                    self.group_connected_live[k, alive] = connectivity_at(
+                        q, self.root, self.leaders_now[alive], self.sensing_range,
+                        self.obstacles,
+                    )
         return dmax
 
     @staticmethod
