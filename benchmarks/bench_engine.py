@@ -3,8 +3,10 @@
 Prints:
 1. steps/s of a full logged Scenario 2 run (N = 30, M = 3, trajectory, per-step L and
    the R13 figures, group connectivity) from the preset;
-2. robot-steps/s of Algorithm 2 (controller + bounding + integration + per-step metrics,
-   summary recording) at N = 1,000, 10,000 and 100,000, density as in Scenario 1
+2. robot-steps/s of Algorithm 2 (controller + bounding + integration + per-step L, stop
+   and parent distance; summary recording, without the per-step group-connectivity
+   diagnostic, which is timed on its own at N = 1,000) at N = 1,000, 10,000 and 100,000,
+   density as in Scenario 1
    (30 robots in 9 m^2, on a jittered grid so that the graph is connected);
 3. grouping (Eq. 2-3) plus shortest-path trees at N = 100,000.
 """
@@ -50,11 +52,12 @@ def swarm(n: int, seed: int = 0):
     return q, g
 
 
-def bench_swarm(n: int, steps: int) -> None:
+def bench_swarm(n: int, steps: int, connectivity: str = "off") -> None:
     q, g = swarm(n)
     forest = build_forest(g, [n // 2])
     sim = Simulation(q, forest, Hierarchical(0.4), dt=0.033, max_speed=0.1,
-                     sensing_range=0.8, merge_radius=0.1, k_max=steps, record="summary")
+                     sensing_range=0.8, merge_radius=0.1, k_max=steps, record="summary",
+                     connectivity=connectivity)
     for _ in range(3):  # warm up
         sim._advance()
     sim.reset()
@@ -62,7 +65,8 @@ def bench_swarm(n: int, steps: int) -> None:
     for _ in range(steps):
         sim._advance()
     wall = time.perf_counter() - t0
-    print(f"Algorithm 2 step, N = {n:>7,}: {steps} steps in {wall:.3f} s, "
+    what = "Algorithm 2 step" if connectivity == "off" else "step + R13 connectivity"
+    print(f"{what}, N = {n:>7,}: {steps} steps in {wall:.3f} s, "
           f"{n * steps / wall / 1e6:6.2f} M robot-steps/s ({wall / steps * 1e3:.3f} ms/step)")
 
 
@@ -89,6 +93,8 @@ def main() -> None:
     bench_scenario2(20 if a.quick else 100)
     for n, steps in ((1_000, 2000), (10_000, 500), (100_000, 100)):
         bench_swarm(n, steps // (4 if a.quick else 1))
+    # the same with the per-step connectivity diagnostic of summary recording (R13)
+    bench_swarm(1_000, 500 // (4 if a.quick else 1), connectivity="auto")
     bench_grouping(100_000)
 
 

@@ -130,3 +130,13 @@ def test_summary_recording_measures_connectivity_through_regenerations():
     assert np.array_equal(summ.group_connected, full.group_connected)
     assert summ.to_dict()["group_graph_connected_every_step"] == \
         full.to_dict()["group_graph_connected_every_step"]
+
+
+def test_connectivity_diagnostic_can_be_switched_off():
+    import rendezvous as rv
+    from rendezvous.scenarios import load_scenario
+
+    r = rv.run(load_scenario("scenario2_m2", {"output.connectivity": "off"}), seed=0)
+    assert r.group_connected is None
+    assert r.to_dict()["group_graph_connected_every_step"] is None
+    assert r.k_stop == rv.run("scenario2_m2", seed=0).k_stop

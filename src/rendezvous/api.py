@@ -94,6 +94,7 @@ class Setup:
             frames=self.frames,
             strict_range=s.sensing.strict_range,
             record=s.output.record,
+            connectivity=s.output.connectivity,
             seed=self.sim_seed,
             obstacles=self.obstacles,
             sensing=s.sensing.to_model(),

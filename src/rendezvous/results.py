@@ -187,7 +187,9 @@ class RunResult:
         obstacles = getattr(sim, "obstacles", None)
         connected = None
         membership = getattr(sim, "membership", None)
-        if traj is None:
+        if getattr(sim, "connectivity", "auto") == "off":
+            pass
+        elif traj is None:
             live = getattr(sim, "group_connected_live", None)
             connected = None if live is None else live[: k_end + 1].copy()
         else:

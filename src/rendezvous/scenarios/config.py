@@ -214,9 +214,14 @@ class SensingConfig(_Strict):
 
 
 class OutputConfig(_Strict):
-    """``record``: ``full`` keeps the trajectory, ``summary`` only per-step scalars."""
+    """``record``: ``full`` keeps the trajectory, ``summary`` only per-step scalars.
+
+    ``connectivity``: ``auto`` measures each group's connectivity at every step (R13);
+    ``off`` skips it (for speed on very large swarms).
+    """
 
     record: Literal["full", "summary"] = "full"
+    connectivity: Literal["auto", "off"] = "auto"
     figures: bool = True
 
 

@@ -68,6 +68,10 @@ class Simulation:
         ``dt`` (R1), ``S_m``, ``S_R``, ``eps``, ``k_max``.
     frames : Frames, optional
         Robots' local frames (default aligned with the world).
+    connectivity : {"auto", "off"}
+        ``auto``: each group's connectivity (R13) at every step, from the trajectory
+        after the run, or with ``summary`` recording measured during the run up to
+        ``LIVE_CONNECTIVITY_LIMIT`` robots; ``off``: not measured (``None``).
     record : {"full", "summary"}
         ``full`` keeps the trajectory ``(K+1, N, 2)``; ``summary`` only per-step scalars
         and the final positions (for very large swarms).
@@ -108,6 +112,7 @@ class Simulation:
         frames: Frames | None = None,
         strict_range: bool = False,
         record: str = "full",
+        connectivity: str = "auto",
         seed=None,
         obstacles=None,
         sensing: SensingModel | None = None,
@@ -129,7 +134,10 @@ class Simulation:
         self.k_max = int(k_max)
         self.frames = frames
         self.strict_range = strict_range
+        if connectivity not in ("auto", "off"):
+            raise ValueError("connectivity must be 'auto' or 'off'")
         self.record = record
+        self.connectivity = connectivity
         self.seed = seed
         self.obstacles = obstacles  # R19: line of sight for every graph the engine builds
         self.sensing = sensing
@@ -183,7 +191,8 @@ class Simulation:
         # (one sparse graph per step) up to LIVE_CONNECTIVITY_LIMIT robots
         self.group_connected_live = (
             np.ones((k1, len(self.forest.leaders)), dtype=bool)
-            if self.trajectory is None and n <= LIVE_CONNECTIVITY_LIMIT else None
+            if self.trajectory is None and n <= LIVE_CONNECTIVITY_LIMIT
+            and self.connectivity == "auto" else None
         )
         # without a trajectory, robots inside an obstacle are counted during the run
         self.inside_obstacle = (
