@@ -39,7 +39,6 @@ class CentroidPursuit(Controller):
     """
 
     name: ClassVar[str] = "centroid_pursuit"
-    uses_tree: ClassVar[bool] = False  # it ignores the trees; new_parent stays None
 
     def __init__(self, gain: float = 1.0):
         if not gain > 0:

@@ -113,7 +113,6 @@ def plot_fault_trajectories(result, ax=None, title: str | None = None):
     """Fig. 6 style: trajectories by initial group; mobility faults (red, dashed after
     the fault, x where it began), communication faults (square where the robot was cut
     off; a triangle where it reconnected), orphans (grey ring)."""
-    plt = _plt()
     ax = plot_trajectories(result, ax=ax, title=title)
     traj = result.trajectory
     faults, back = _fault_steps(result)

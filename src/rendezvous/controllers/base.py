@@ -111,14 +111,12 @@ class Controller:
       implements a leader's own task.  It need not bound speeds: the engine saturates
       every robot to ``S_m`` (R2).  Treat the observation's arrays as read-only.
 
-    ``name`` labels results.  ``uses_tree`` tells the engine whether the controller
-    tracks the shortest-path trees (then its ``new_parent`` is the tree of the next
-    step).  Select a controller in a scenario by registered name
+    ``name`` labels results.  A controller that tracks the shortest-path trees returns
+    the tree of the next step in ``new_parent``; others leave it ``None``.  Select a controller in a scenario by registered name
     (:data:`rendezvous.controllers.REGISTRY`) or import path ``package.module:Class``.
     """
 
     name: ClassVar[str] = "controller"
-    uses_tree: ClassVar[bool] = False
 
     def reset(self, problem: Problem, rng: np.random.Generator) -> None:
         """Called once before step 1; keep ``problem`` and any state you need."""

@@ -239,7 +239,6 @@ class Circumcenter(Controller):
     """
 
     name: ClassVar[str] = "circumcenter"
-    uses_tree: ClassVar[bool] = False
 
     def __init__(self, constraint_radius: float | None = None):
         if constraint_radius is not None and not constraint_radius > 0:

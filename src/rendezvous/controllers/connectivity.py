@@ -58,7 +58,6 @@ class ConnectivityConsensus(Controller):
     """
 
     name: ClassVar[str] = "connectivity"
-    uses_tree: ClassVar[bool] = False
 
     def __init__(self, gain: float = 1.0, hysteresis: float = 0.05, delta: float | None = None):
         if not gain > 0:

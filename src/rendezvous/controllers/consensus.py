@@ -55,7 +55,6 @@ class Consensus(Controller):
     """
 
     name: ClassVar[str] = "consensus"
-    uses_tree: ClassVar[bool] = False
 
     def __init__(self, gain: float = 1.0):
         if not gain > 0:

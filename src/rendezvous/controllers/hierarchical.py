@@ -45,7 +45,6 @@ class Hierarchical(Controller):
     """
 
     name: ClassVar[str] = "hierarchical"
-    uses_tree: ClassVar[bool] = True
 
     def __init__(self, safe_range: float, gain: float = 1.0, mode: str = "proportional"):
         if mode not in ("proportional", "constant_speed"):
