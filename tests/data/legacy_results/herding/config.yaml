@@ -1,0 +1,66 @@
+name: legacy_herding
+description: Scenario 4 (t0 = 1) shortened to k_max 120, a legacy-result fixture.
+seed: 0
+arena:
+  x:
+  - -1.5
+  - 1.5
+  y:
+  - -1.5
+  - 1.5
+robots:
+  count: 20
+  max_speed: 0.1
+  sensing_range: 0.8
+  deployment:
+    kind: uniform
+    positions: null
+    file: null
+    min_separation: 0.15
+    spacing: null
+    jitter: 0.0
+    max_tries: 10000
+leaders:
+  ids: null
+  count: 2
+  selection: optimal
+  method: auto
+  min_group_size: 6
+  max_group_size: 45
+  max_tree_distance: null
+  candidates: null
+controller:
+  name: hierarchical
+  safe_range: 0.4
+sensing:
+  model: exact
+  frames: aligned
+  strict_range: false
+  range_std: 0.0
+  bearing_std: 0.0
+  bearing_blocking: null
+merge_radius: 0.1
+dt: 0.033
+k_max: 120
+output:
+  record: full
+  connectivity: auto
+  figures: true
+obstacles:
+  polygons: []
+events: []
+herding:
+  goals:
+  - - 1.0
+    - 0.0
+  - - 0.0
+    - -1.0
+  start: 1
+  gain: 1.0
+  assign: nearest
+faults:
+  leader_policy: 'off'
+algorithm1:
+  enabled: auto
+  max_robots: 5000
+  loss_probability: 0.0
