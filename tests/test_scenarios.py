@@ -168,3 +168,46 @@ def test_booleans_are_not_numbers():
 def test_abstract_controller_is_refused():
     assert "does not implement step" in _err(
         tiny_scenario(**{"controller.name": "rendezvous.controllers:Controller"}))
+
+
+# ---------------------------------------------------------------- issue 8, item 6 --
+def _yaml_scenario(tmp_path, text_extra: str):
+    """A tiny scenario file with unquoted YAML text appended (read by YAML 1.1 rules)."""
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump(tiny_scenario()) + text_extra)
+    return str(path)
+
+
+@pytest.mark.parametrize("text, read", [
+    ("output: {connectivity: off}\n", lambda s: s.output.connectivity == "off"),
+    ("faults: {leader_policy: off}\n", lambda s: s.faults.leader_policy == "off"),
+])
+def test_unquoted_off_is_the_word_off(tmp_path, text, read):
+    assert yaml.safe_load(text) in ({"output": {"connectivity": False}},
+                                    {"faults": {"leader_policy": False}})
+    assert read(load_scenario(_yaml_scenario(tmp_path, text)))
+
+
+def test_off_through_a_dotted_override():
+    s = load_scenario(tiny_scenario(), overrides={"output.connectivity": False,
+                                                  "faults.leader_policy": False})
+    assert s.output.connectivity == "off" and s.faults.leader_policy == "off"
+
+
+def test_off_through_sweep_set_values():
+    from rendezvous.sweep import parse_set
+
+    grid = parse_set(["output.connectivity=auto,off"])
+    for value in grid["output.connectivity"]:
+        s = load_scenario(tiny_scenario(), overrides={"output.connectivity": value})
+        assert s.output.connectivity in ("auto", "off")
+    assert s.output.connectivity == "off"
+
+
+def test_a_boolean_that_is_no_choice_names_the_choices(tmp_path):
+    msg = _err(_yaml_scenario(tmp_path, "output: {connectivity: on}\n"))
+    assert "output.connectivity: expected one of 'auto', 'off', not the boolean true" in msg
+    msg = _err(tiny_scenario(**{"output.record": False}))
+    assert "expected one of 'full', 'summary'" in msg
+    # booleans where a boolean is meant stay booleans
+    assert load_scenario(tiny_scenario(**{"algorithm1.enabled": False})).algorithm1.enabled is False

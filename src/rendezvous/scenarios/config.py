@@ -59,17 +59,63 @@ __all__ = [
 ]
 
 
+# YAML 1.1 (PyYAML) reads these unquoted words as booleans
+_BOOLEAN_WORDS = {True: ("on", "yes", "true"), False: ("off", "no", "false")}
+
+
+def _literal_choices(ann) -> list:
+    """Every value of the ``Literal[...]`` types inside an annotation (unions included)."""
+    if typing.get_origin(ann) is Literal:
+        return list(typing.get_args(ann))
+    out = []
+    for arg in typing.get_args(ann):
+        out += _literal_choices(arg)
+    return out
+
+
+def _accepts_bool(ann) -> bool:
+    return ann is bool or any(_accepts_bool(a) for a in typing.get_args(ann)
+                              if typing.get_origin(ann) is not Literal)
+
+
+def boolean_as_choice(value: bool, ann):
+    """The string choice a YAML boolean stands for, or ``None``.
+
+    ``connectivity: off`` reaches the model as ``False`` (YAML 1.1 reads ``off``, ``no``,
+    ``on``, ``yes`` as booleans); when exactly one of the words of that boolean is a choice
+    of the field, it is the value the user wrote.
+
+    >>> boolean_as_choice(False, Literal["auto", "off"])
+    'off'
+    >>> boolean_as_choice(True, Literal["auto", "off"]) is None
+    True
+    """
+    words = [w for w in _BOOLEAN_WORDS[bool(value)] if w in _literal_choices(ann)]
+    return words[0] if len(words) == 1 else None
+
+
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     @field_validator("*", mode="before")
     @classmethod
     def _no_booleans_for_numbers(cls, value, info):
-        # YAML's true/false would otherwise pass as 1/0 for a count or a distance
         if isinstance(value, bool) and info.field_name in cls.model_fields:
             ann = cls.model_fields[info.field_name].annotation
-            if ann is not bool and bool not in typing.get_args(ann):
-                raise ValueError(f"expected a number, not {str(value).lower()}")
+            if _accepts_bool(ann):
+                return value
+            word = boolean_as_choice(value, ann)
+            if word is not None:
+                return word
+            choices = [c for c in _literal_choices(ann) if isinstance(c, str)]
+            numeric = any(t in (int, float) for t in (ann, *typing.get_args(ann)))
+            if choices and not numeric:
+                raise ValueError(
+                    f"expected one of {', '.join(repr(c) for c in choices)}, not the "
+                    f"boolean {str(value).lower()}"
+                )
+            # YAML's true/false would otherwise pass as 1/0 for a count or a distance
+            raise ValueError(f"expected a number, not {str(value).lower()}")
         return value
 
 
