@@ -102,3 +102,35 @@ def test_regeneration_regroups_cut_off_robots_and_reports_orphans():
     f0 = build_forest(g, [0])
     r0 = regenerate_forest(g, f0.leaders, f0.root, active)
     assert r0.orphans.tolist() == [1, 2, 3, 4]
+
+
+def test_one_nearest_leader_for_graphs_and_tables():
+    import rendezvous.leaders as leaders_mod
+    from rendezvous.leaders import shortest_path_table
+
+    assert leaders_mod.nearest_leader is nearest_leader  # one implementation of Eq. (2)
+    rng = np.random.default_rng(3)
+    q = rng.uniform(0, 3, size=(60, 2))
+    g = disk_graph(q, 0.9)
+    t = shortest_path_table(g)
+    for lead in ([5], [7, 2, 40], [0, 59, 30, 12]):
+        r1, d1 = nearest_leader(g, lead)
+        r2, d2 = nearest_leader(t, lead)
+        assert np.array_equal(r1, r2) and np.array_equal(d1, d2)
+    # unreachable robots have no leader in both forms
+    g2 = disk_graph(np.array([[0.0, 0], [0.5, 0], [3.0, 0]]), 0.6)
+    for form in (g2, shortest_path_table(g2)):
+        root, dist = nearest_leader(form, [0])
+        assert root.tolist() == [0, 0, -1] and dist[2] == np.inf
+
+
+def test_nearest_leader_refuses_bad_leaders():
+    g = disk_graph(np.array([[0.0, 0], [0.5, 0]]), 0.6)
+    with pytest.raises(ScenarioError, match="leader 5 does not exist"):
+        nearest_leader(g, [5])
+    with pytest.raises(ScenarioError, match="repeated"):
+        nearest_leader(g.toarray(), [1, 1])
+    with pytest.raises(ScenarioError, match="at least one leader"):
+        nearest_leader(g, [])
+    with pytest.raises(ScenarioError, match="square"):
+        nearest_leader(np.zeros((2, 3)), [0])

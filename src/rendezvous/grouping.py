@@ -91,23 +91,39 @@ class Forest:
         return np.where(self.root >= 0, hops, -1)
 
 
-def nearest_leader(graph: sp.spmatrix, leaders, active: np.ndarray | None = None):
+def nearest_leader(graph_or_table, leaders, active: np.ndarray | None = None):
     """Eq. (2): each robot's nearest leader by shortest-path distance.
+
+    The one implementation of Eq. (2): the engine's grouping and regeneration pass the
+    sensing graph, Algorithm 3 (:mod:`rendezvous.leaders`) passes its table ``T_b``.
 
     Parameters
     ----------
-    graph : (N, N) sparse matrix
+    graph_or_table : (N, N) scipy.sparse matrix or (N, N) float ndarray
+        The weighted sensing graph (edge weight ``||q_i - q_j||``, undirected; Dijkstra
+        runs from the leaders), or the shortest-path table ``T_b`` itself (dense; row =
+        source robot, see :func:`rendezvous.leaders.shortest_path_table`).
     leaders : sequence of int
-        ``D`` in order; ties go to the earlier leader (R11).
+        ``D`` in order (distinct robot indices); ties go to the earlier leader (R11).
     active : (N,) bool array, optional
-        Only these robots (and edges between them) are used.
+        Only these robots (and edges between them) are used; graphs only.
 
     Returns
     -------
     root : (N,) int array
-        Leader robot of each robot, ``-1`` where no leader is reachable.
+        Leader robot of each robot, ``-1`` where no leader is reachable (or the robot is
+        not active).  Every leader is its own root.
     distance : (N,) float array
         ``d_A(u, R(u))``, ``inf`` where unreachable.
+
+    Raises
+    ------
+    ScenarioError
+        No leader, a leader out of range or repeated, a table that is not square.
+
+    References
+    ----------
+    Sec. IV-B, Eq. (2)-(3) of the paper; SEMANTICS R11, R23.
 
     Examples
     --------
@@ -115,18 +131,48 @@ def nearest_leader(graph: sp.spmatrix, leaders, active: np.ndarray | None = None
     >>> g = disk_graph(np.array([[0.0, 0], [0.5, 0], [1.0, 0], [1.5, 0]]), 0.6)
     >>> nearest_leader(g, [0, 3])[0].tolist()
     [0, 0, 3, 3]
+
+    The same from a table (a path 0-1-2-3-4 with unit spacing):
+
+    >>> t = np.abs(np.subtract.outer(np.arange(5.0), np.arange(5.0)))
+    >>> root, dist = nearest_leader(t, [3, 1])
+    >>> root.tolist(), dist.tolist()
+    ([1, 1, 3, 3, 3], [1.0, 0.0, 1.0, 0.0, 1.0])
     """
-    leaders = np.asarray(leaders, dtype=np.intp).reshape(-1)
-    g = _restrict(graph, active)
-    dist = csgraph.dijkstra(g, directed=False, indices=leaders)
-    dist = np.atleast_2d(dist)
-    k = np.argmin(dist, axis=0)  # first minimum -> earliest leader
-    d = dist[k, np.arange(dist.shape[1])]
+    if sp.issparse(graph_or_table):
+        n = graph_or_table.shape[0]
+        leaders = _leader_ids(leaders, n)
+        g = _restrict(graph_or_table, active)
+        dist = np.atleast_2d(csgraph.dijkstra(g, directed=False, indices=leaders))
+    else:
+        t = np.asarray(graph_or_table, dtype=float)
+        if t.ndim != 2 or t.shape[0] != t.shape[1]:
+            raise ScenarioError(f"table must be a square (N, N) array, got shape {t.shape}")
+        if active is not None:
+            raise ScenarioError("nearest_leader: 'active' restricts a graph, not a table")
+        n = t.shape[0]
+        leaders = _leader_ids(leaders, n)
+        dist = t[leaders]
+    k = np.argmin(dist, axis=0)  # first minimum -> earliest leader (R11)
+    d = dist[k, np.arange(n)]
     root = np.where(np.isfinite(d), leaders[k], -1)
+    # a leader is the root of its own group even if another leader is at distance 0
+    root[leaders] = leaders
+    d[leaders] = 0.0
     if active is not None:
         root = np.where(active, root, -1)
         d = np.where(active, d, np.inf)
     return root.astype(np.intp), d
+
+
+def _leader_ids(leaders, n: int) -> np.ndarray:
+    arr = np.asarray(list(leaders) if not isinstance(leaders, np.ndarray) else leaders)
+    if arr.size and (arr.dtype.kind not in "iu" and not (
+            arr.dtype.kind == "f" and np.all(np.isfinite(arr) & (np.mod(arr, 1) == 0)))):
+        raise ScenarioError(f"leaders must be integer robot indices, got {arr.tolist()}")
+    arr = arr.astype(np.intp).reshape(-1)
+    check_leaders(arr, n)
+    return arr
 
 
 def _restrict(graph: sp.spmatrix, active: np.ndarray | None) -> sp.csr_matrix:

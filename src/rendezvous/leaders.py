@@ -53,6 +53,7 @@ from .errors import (
     ScenarioError,
     did_you_mean,
 )
+from .grouping import nearest_leader  # Eq. (2): one implementation, re-exported here
 
 __all__ = [
     "LeaderSelection",
@@ -151,45 +152,6 @@ def _leader_array(leaders, n: int, what: str = "leaders") -> np.ndarray:
     if np.any(counts > 1):
         raise ScenarioError(f"{what} contain duplicates: {uniq[counts > 1].tolist()}")
     return arr
-
-
-def nearest_leader(table: np.ndarray, leaders) -> tuple[np.ndarray, np.ndarray]:
-    """Nearest leader ``R(u)`` of every robot and the distance to it, Eq. (2).
-
-    Parameters
-    ----------
-    table : (N, N) float ndarray
-        Shortest-path distances ``T_b`` (see :func:`shortest_path_table`).
-    leaders : sequence of int
-        Leader robots ``D`` (distinct robot indices), in the order that breaks ties.
-
-    Returns
-    -------
-    root : (N,) int ndarray
-        ``root[u]`` is the robot index of ``u``'s nearest leader; ties go to the leader
-        that comes first in ``leaders`` (R11).  Every leader is its own root.
-    dist : (N,) float ndarray
-        ``dist[u] = table[root[u], u]``; ``inf`` for a robot no leader reaches.
-
-    References
-    ----------
-    Sec. IV-B, Eq. (2)-(3) of the paper; SEMANTICS R11, R23.
-
-    Examples
-    --------
-    >>> t = np.abs(np.subtract.outer(np.arange(5.0), np.arange(5.0)))  # a path 0-1-2-3-4
-    >>> root, dist = nearest_leader(t, [3, 1])
-    >>> root.tolist(), dist.tolist()
-    ([1, 1, 3, 3, 3], [1.0, 0.0, 1.0, 0.0, 1.0])
-    """
-    t = np.asarray(table, dtype=float)
-    if t.ndim != 2 or t.shape[0] != t.shape[1]:
-        raise ScenarioError(f"table must be a square (N, N) array, got shape {t.shape}")
-    lead = _leader_array(leaders, t.shape[0])
-    if lead.size == 0:
-        raise ScenarioError("nearest_leader needs at least one leader")
-    slot, dist = _assign(t, lead[None, :])
-    return lead[slot[0]], dist[0]
 
 
 def leader_cost(table: np.ndarray, leaders) -> float:
