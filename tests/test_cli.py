@@ -58,6 +58,25 @@ def test_presets_and_show():
     assert p.returncode == 0 and "scenario2_m4" in p.stdout
     p = cli("show", "scenario1_n20")
     assert p.returncode == 0 and yaml.safe_load(p.stdout)["robots"]["count"] == 20
+    p = cli("show", "scenario1_n20", "--seed", "7")
+    assert p.returncode == 0 and yaml.safe_load(p.stdout)["seed"] == 7
+
+
+def test_show_refuses_what_run_refuses_beyond_the_file(tmp_path):
+    # checks made by the set-up, not by the file's model: a huge full trajectory, a
+    # controller that cannot be built, a random event robot with no non-leader to pick
+    from rendezvous.api import validate
+    from rendezvous.errors import ScenarioError
+
+    data = {"robots": {"count": 40000, "deployment": {"kind": "grid", "spacing": 0.5}},
+            "leaders": {"ids": [0]}, "controller": {"name": "hierarchical", "safe_range": 0.4},
+            "k_max": 20000}
+    path = tmp_path / "big.yaml"
+    path.write_text(yaml.safe_dump(data))
+    p = cli("show", str(path))
+    assert p.returncode == 2 and "output.record: summary" in p.stderr and p.stdout == ""
+    with pytest.raises(ScenarioError, match="output.record: summary"):
+        validate(data)
 
 
 @pytest.mark.parametrize(
@@ -70,16 +89,19 @@ def test_presets_and_show():
         (lambda d: d.update(leaders={"count": 3, "min_group_size": 2}), "min_group_size"),
     ],
 )
-def test_user_mistakes_exit_2_without_traceback(tmp_path, mutate, needle):
+@pytest.mark.parametrize("command", ["run", "show"])
+def test_user_mistakes_exit_2_without_traceback(tmp_path, mutate, needle, command):
+    # `show` validates exactly what `run` does (issue 8 item 9)
     data = tiny_scenario()
     mutate(data)
     path = tmp_path / "s.yaml"
     path.write_text(yaml.safe_dump(data))
-    p = cli("run", str(path))
+    p = cli(command, str(path))
     assert p.returncode == 2
     assert "Traceback" not in p.stderr
     assert needle in p.stderr
     assert len([ln for ln in p.stderr.strip().splitlines() if ln.strip()]) <= 2
+    assert p.stdout == ""
 
 
 def test_unknown_preset_exit_2():

@@ -30,8 +30,8 @@ from .sensing import Frames, random_frames
 from .sim import Simulation
 from .sim.events import EventSchedule, Herding, resolve_events
 
-__all__ = ["Setup", "setup", "run", "seed_streams", "deploy", "choose_leaders",
-           "herding_goals", "schedule_events"]
+__all__ = ["Setup", "setup", "run", "validate", "seed_streams", "deploy", "choose_leaders",
+           "herding_goals", "schedule_events", "scenario_leaders"]
 
 # appending a stream never changes the earlier ones (SeedSequence children are by index)
 _STREAMS = ("deployment", "leaders", "simulation", "frames", "events")
@@ -72,7 +72,9 @@ class Setup:
         except (TypeError, ValueError) as exc:
             raise ScenarioError(f"controller {cfg.name!r}: {exc}") from None
 
-    def simulation(self) -> Simulation:
+    def check(self) -> Controller:
+        """The checks made before simulating (the trajectory fits, the controller builds);
+        returns the controller.  :func:`validate` and :meth:`simulation` both call it."""
         s = self.scenario
         n = self.positions.shape[0]
         gib = (s.k_max + 1) * n * 2 * 8 / 2**30
@@ -82,10 +84,15 @@ class Setup:
                 f"{gib:.1f} GiB; set 'output.record: summary' (per-step figures only) or "
                 "lower k_max"
             )
+        return self.make_controller()
+
+    def simulation(self) -> Simulation:
+        s = self.scenario
+        controller = self.check()
         return Simulation(
             self.positions,
             self.forest,
-            self.make_controller(),
+            controller,
             dt=s.dt,
             max_speed=s.robots.max_speed,
             sensing_range=s.robots.sensing_range,
@@ -154,7 +161,7 @@ def deploy(scenario: Scenario, rng: np.random.Generator) -> np.ndarray:
     return q
 
 
-def choose_leaders(scenario: Scenario, graph, rng: np.random.Generator):
+def choose_leaders(scenario: Scenario, graph, rng: np.random.Generator, progress=None):
     """Leaders ``D`` from the scenario: given ids, Algorithm 3, or a seeded random draw."""
     ld = scenario.leaders
     n = graph.shape[0]
@@ -166,22 +173,30 @@ def choose_leaders(scenario: Scenario, graph, rng: np.random.Generator):
     if ld.selection == "random":
         pool = np.arange(n) if ld.candidates is None else np.asarray(ld.candidates)
         return np.sort(rng.choice(pool, size=m, replace=False)).astype(np.intp), None
+    sel = _algorithm3(scenario, graph, m, ld.method, progress)
+    return np.asarray(sel.leaders, dtype=np.intp), sel
+
+
+def _algorithm3(scenario: Scenario, graph, m: int, method: str, progress=None):
+    """Algorithm 3 (Eq. 9-12) with the bounds of the scenario's ``leaders`` section."""
     from .leaders import select_leaders
 
-    sel = select_leaders(
+    ld = scenario.leaders
+    return select_leaders(
         graph,
         m,
         min_group_size=ld.min_group_size,
         max_group_size=ld.max_group_size,
         max_tree_distance=ld.max_tree_distance,
         candidates=ld.candidates,
-        method=ld.method,
+        method=method,
+        progress=progress,
     )
-    return np.asarray(sel.leaders, dtype=np.intp), sel
 
 
-def setup(scenario, seed: int | None = None) -> Setup:
-    """Build positions, ``A(0)``, leaders and trees for a scenario (file, preset or model)."""
+def _initial_graph(scenario, seed: int | None):
+    """The first steps of :func:`setup`: the scenario, the seed, its streams, ``q(0)`` and
+    the connected ``A(0)``."""
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
     seed = scenario.seed if seed is None else int(seed)
@@ -198,7 +213,17 @@ def setup(scenario, seed: int | None = None) -> Setup:
             f"(sizes {', '.join(map(str, sizes[:6]))}{', ...' if ncomp > 6 else ''}) at "
             f"S_R = {scenario.robots.sensing_range} m; the paper assumes A(0) connected"
         )
-    leaders, selection = choose_leaders(scenario, graph, streams["leaders"])
+    return scenario, seed, streams, q, graph
+
+
+def setup(scenario, seed: int | None = None, progress=None) -> Setup:
+    """Build positions, ``A(0)``, leaders and trees for a scenario (file, preset or model).
+
+    ``progress`` (``progress(done, total, phase=...)``) reports a long leader selection
+    (phase ``"leaders"``).
+    """
+    scenario, seed, streams, q, graph = _initial_graph(scenario, seed)
+    leaders, selection = choose_leaders(scenario, graph, streams["leaders"], progress)
     forest = build_forest(graph, leaders)
     frames = None
     if scenario.sensing.frames == "random":
@@ -240,33 +265,27 @@ def schedule_events(scenario: Scenario, n: int, leaders, herding, rng) -> EventS
                           leader_policy=scenario.faults.leader_policy, herding_groups=groups)
 
 
-def scenario_leaders(scenario, seed: int | None = None, method: str | None = None):
+def scenario_leaders(scenario, seed: int | None = None, method: str | None = None,
+                     progress=None):
     """Algorithm 3 on a scenario's ``A(0)`` (deployment and obstacles as in :func:`setup`).
 
     ``M`` and the bounds ``L_m``, ``U_m``, ``T_D`` and the candidates come from the
     scenario's ``leaders`` section (``M`` = the number of ``ids`` when ids are given);
-    ``method`` overrides ``leaders.method``.  Returns a
+    ``method`` overrides ``leaders.method``; ``progress`` as in :func:`setup`.  Returns a
     :class:`~rendezvous.leaders.LeaderSelection`.
     """
-    from .leaders import select_leaders
-
-    if not isinstance(scenario, Scenario):
-        scenario = load_scenario(scenario)
-    seed = scenario.seed if seed is None else int(seed)
-    if seed < 0:
-        raise ScenarioError(f"seed must be a non-negative integer, got {seed}")
-    q = deploy(scenario, seed_streams(seed)["deployment"])
-    graph = disk_graph(q, scenario.robots.sensing_range, Obstacles.from_config(scenario.obstacles))
+    scenario, _seed, _streams, _q, graph = _initial_graph(scenario, seed)
     ld = scenario.leaders
-    return select_leaders(
-        graph,
-        ld.count if ld.count is not None else len(ld.ids),
-        min_group_size=ld.min_group_size,
-        max_group_size=ld.max_group_size,
-        max_tree_distance=ld.max_tree_distance,
-        candidates=ld.candidates,
-        method=method or ld.method,
-    )
+    m = ld.count if ld.count is not None else len(ld.ids)
+    return _algorithm3(scenario, graph, m, method or ld.method, progress)
+
+
+def validate(scenario, seed: int | None = None, progress=None) -> Setup:
+    """Every check :func:`run` makes, without simulating: the set-up (deployment, ``A(0)``,
+    leaders, trees, events) and :meth:`Setup.check`.  Returns the :class:`Setup`."""
+    s = setup(scenario, seed, progress=progress)
+    s.check()
+    return s
 
 
 def run(scenario, seed: int | None = None, progress=None) -> RunResult:
@@ -274,5 +293,5 @@ def run(scenario, seed: int | None = None, progress=None) -> RunResult:
 
     Returns a frozen :class:`RunResult` holding the resolved config, seed and version.
     """
-    s = setup(scenario, seed)
+    s = setup(scenario, seed, progress=progress)
     return s.simulation().run(progress=progress, config=s.resolved_config(), seed=s.seed)

@@ -293,15 +293,24 @@ def presets():
 
 
 @app.command()
-def show(scenario: str = typer.Argument(..., help="Scenario YAML file or preset name.")):
-    """Print a scenario with every default filled in (validates it)."""
+def show(
+    scenario: str = typer.Argument(..., help="Scenario YAML file or preset name."),
+    seed: Optional[int] = typer.Option(None, "--seed", "-s", help="Override the scenario's seed."),
+    no_progress: bool = typer.Option(False, "--no-progress", help="Never show a progress bar."),
+):
+    """Print a scenario with every default filled in, after every check `run` makes
+    (deployment, initial graph, leaders, events) short of simulating."""
     import yaml
 
-    from .scenarios import load_scenario
+    from .api import validate
 
     with user_errors():
-        s = load_scenario(scenario)
-        sys.stdout.write(yaml.safe_dump(s.resolved(), sort_keys=False))
+        progress = DelayedProgress(f"{scenario}", enabled=not no_progress)
+        try:
+            s = validate(scenario, seed=seed, progress=progress)
+        finally:
+            progress.close()
+        sys.stdout.write(yaml.safe_dump(s.resolved_config(), sort_keys=False))
 
 
 def main() -> None:  # console-script entry point

@@ -625,6 +625,7 @@ def select_leaders(
     candidates=None,
     method: str = "auto",
     chunk_size: int = 65536,
+    progress=None,
 ) -> LeaderSelection:
     """Choose ``M`` leaders minimizing Eq. (9) under Eq. (10)-(11): Algorithm 3.
 
