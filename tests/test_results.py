@@ -55,3 +55,106 @@ def test_to_pandas_and_plots(result):
     assert np.array_equal(ax.lines[0].get_ydata(), result.lyapunov)
     with pytest.raises(ValueError):
         result.plot("nope")
+
+
+# ----------------------------------------------------------- sub-records, legacy folders --
+import dataclasses  # noqa: E402
+import json  # noqa: E402
+import pickle  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+from rendezvous.results import FLAT_NAMES  # noqa: E402
+
+LEGACY = Path(__file__).parent / "data" / "legacy_results"
+LEGACY_RUNS = ("faults", "herding", "obstacles", "obstacles_summary")
+
+
+def _json(d):
+    # NaN-safe exact comparison: the text metrics.json was written as
+    return json.dumps(d, indent=2, sort_keys=False) + "\n"
+
+
+@pytest.mark.parametrize("name", LEGACY_RUNS)
+def test_a_folder_written_before_the_sub_records_loads_with_the_same_summary(name, tmp_path):
+    # written by the flat RunResult (commit 8ac1c81), before the log / sub-record refactor
+    d = LEGACY / name
+    back = RunResult.load(d)
+    assert _json(back.to_dict()) == (d / "metrics.json").read_text()
+    # saving it again writes the same run.json and the same arrays
+    back.save(tmp_path, figures=False)
+    assert (tmp_path / "run.json").read_text() == (d / "run.json").read_text()
+    with np.load(d / "result.npz") as old, np.load(tmp_path / "result.npz") as new:
+        assert sorted(old.files) == sorted(new.files)
+        for key in old.files:
+            assert np.array_equal(old[key], new[key]), key
+            assert old[key].dtype == new[key].dtype, key
+
+
+@pytest.mark.parametrize("name", LEGACY_RUNS)
+def test_rerunning_a_legacy_config_reproduces_its_result_bit_for_bit(name):
+    # the engine's log and the events as objects change no number
+    d = LEGACY / name
+    r = run(str(d / "config.yaml"))
+    old = json.loads((d / "metrics.json").read_text())
+    new = json.loads(_json(r.to_dict()))
+    old.pop("version"), new.pop("version")
+    assert new == old
+    with np.load(d / "result.npz") as z:
+        for key in z.files:
+            assert np.array_equal(z[key], getattr(r, key)), key
+
+
+def test_the_legacy_fixtures_cover_the_sub_records():
+    f = RunResult.load(LEGACY / "faults")
+    assert f.events and f.regenerations and f.regen_k.size and f.faults.algorithm1
+    assert {e["kind"] for e in f.events} >= {"link_failure", "link_recovery", "reconnect",
+                                            "mobility_fault", "comm_fault"}
+    h = RunResult.load(LEGACY / "herding")
+    assert h.herding.goals is not None and h.herding_goals == h.herding.goals
+    o = RunResult.load(LEGACY / "obstacles_summary")
+    assert o.trajectory is None and o.obstacle_info.inside is not None
+    assert o.obstacles == o.obstacle_info.polygons and len(o.obstacles) == 6
+
+
+def test_flat_names_forward_to_the_sub_records(result):
+    assert result.trajectory is result.motion.trajectory
+    assert result.handover_k is result.trees.handover_k
+    assert result.events is result.faults.events
+    assert result.herding_goal_step is result.herding.goal_step
+    assert result.inside_obstacle is result.obstacle_info.inside
+    for name, (sub, attr) in FLAT_NAMES.items():
+        assert getattr(result, name) is getattr(getattr(result, sub), attr)
+    again = RunResult.from_flat(**result.flat())
+    assert again.to_dict() == result.to_dict()
+    with pytest.raises(TypeError, match="no field 'trajectroy'"):
+        RunResult.from_flat(**result.flat(), trajectroy=None)
+
+
+def _arrays(r):
+    out = {}
+    for name in FLAT_NAMES:
+        v = getattr(r, name)
+        if isinstance(v, np.ndarray):
+            out[name] = v
+    return out
+
+
+def test_result_arrays_are_read_only(result, tmp_path):
+    arrays = _arrays(result)
+    assert {"trajectory", "lyapunov", "handover_k", "counted", "group_connected"} <= set(arrays)
+    for name, a in arrays.items():
+        assert not a.flags.writeable, name
+    with pytest.raises(ValueError, match="read-only"):
+        result.trajectory[0, 0, 0] = 1.0
+    with pytest.raises(ValueError, match="read-only"):
+        result.lyapunov[:] = 0.0
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        result.k_stop = 3
+    with pytest.raises(AttributeError):
+        result.trajectory = None  # a flat name is a read-only view
+    # also after loading and after a pickle round trip (sweep workers)
+    result.save(tmp_path, figures=False)
+    for r in (RunResult.load(tmp_path), pickle.loads(pickle.dumps(result))):
+        for name, a in _arrays(r).items():
+            assert not a.flags.writeable, name
+        assert r.to_dict() == result.to_dict()

@@ -1,6 +1,27 @@
 """The result of a run: plain arrays and numbers, saved and loaded without the simulator.
 
-Plotting, reports and export read a :class:`RunResult`; they never run a simulation.
+Plotting, reports and export read a :class:`RunResult`; they never run a simulation.  A
+result is built from the engine's log record only (:meth:`RunResult.from_log`, from
+:class:`rendezvous.sim.log.RunLog`), and is frozen: its arrays are read-only.
+
+A result holds the run's header (sizes, parameters, ``k_stop``, seed, config, version)
+and five sub-records:
+
+=================  ===================================================================
+``motion``         :class:`Motion`: positions, trajectory, per-step L and distances,
+                   path lengths, the counted mask, group connectivity (R4-R6, R13)
+``trees``          :class:`Trees`: leaders, groups and trees of ``A(0)``, hand-overs,
+                   the parents and groups each regeneration changed (Algorithm 2, R12)
+``faults``         :class:`Faults`: events, regenerations, leader changes, orphans,
+                   Algorithm 1 figures (R15-R18, R20)
+``herding``        :class:`HerdingFigures`: goals and completion steps (R14)
+``obstacle_info``  :class:`ObstacleFigures`: polygons and robots inside (R19)
+=================  ===================================================================
+
+Every field of the sub-records is also readable under its flat name, as before the
+grouping (``result.trajectory``, ``result.handover_k``, ``result.herding_goal_step``,
+...; :data:`FLAT_NAMES`).  Result folders keep the flat names too (``run.json``,
+``result.npz``, ``config.yaml``), so folders written before the grouping load unchanged.
 
 The keys of :meth:`RunResult.to_dict` are the stable JSON output of
 ``rendezvous run --json`` (documented in the README).
@@ -9,6 +30,7 @@ The keys of :meth:`RunResult.to_dict` are the stable JSON output of
 from __future__ import annotations
 
 import json
+import operator
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -20,7 +42,190 @@ from .io import atomic_savez, atomic_write_json, atomic_write_text
 from .obstacles import obstacle_fields, obstacle_summary
 from .metrics import d_sum, group_connectivity, group_connectivity_segments, theorem3_ratio
 
-__all__ = ["RunResult"]
+__all__ = ["RunResult", "Motion", "Trees", "Faults", "HerdingFigures", "ObstacleFigures",
+           "FLAT_NAMES"]
+
+
+class _Record:
+    """Base of the frozen records: arrays are made read-only, also after unpickling."""
+
+    def __post_init__(self):
+        self._lock()
+
+    def _lock(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, np.ndarray):
+                v.flags.writeable = False
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._lock()
+
+
+@dataclass(frozen=True, eq=False)
+class Motion(_Record):
+    """Where the robots went and the per-step figures.
+
+    Attributes
+    ----------
+    initial_positions, final_positions : (N, 2) float arrays
+        ``q(0)`` and ``q(K)``.
+    trajectory : (K+1, N, 2) float array or None
+        Positions at every step (``None`` when recorded in summary mode).
+    lyapunov : (K+1,) float array
+        ``L`` (Eq. 13, R6) over counted robots.
+    max_parent_distance : (K+1,) float array
+        Largest robot-to-parent distance in the tree in force after step ``k`` (R13).
+    max_distance_to_leader : (K+1,) float array
+        Largest distance of a counted robot to its leader (the stop, Eq. 15).
+    path_length : (N,) float array
+        Distance travelled by each robot up to ``K``.
+    counted : (N,) bool array
+        Robots counted in ``L``, ``D_sum`` and the stop at the end (active non-leaders
+        with a leader).
+    counted_path_length : (N,) float array or None
+        Distance travelled while counted (Eq. 14 under faults, R16-R17); ``None`` in runs
+        without events (then ``path_length`` of the counted robots).
+    group_connected : (K+1, M) bool array or None
+        Whether each group's induced sensing graph is connected at step ``k`` (R13).
+    """
+
+    initial_positions: np.ndarray
+    final_positions: np.ndarray
+    trajectory: np.ndarray | None
+    lyapunov: np.ndarray
+    max_parent_distance: np.ndarray
+    max_distance_to_leader: np.ndarray
+    path_length: np.ndarray
+    counted: np.ndarray
+    counted_path_length: np.ndarray | None = None
+    group_connected: np.ndarray | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class Trees(_Record):
+    """Groups and trees: those of ``A(0)`` and every change to them.
+
+    Attributes
+    ----------
+    leaders : (M,) int array
+        The initial leaders ``D``, in group order.
+    root : (N,) int array
+        The group (leader) of each robot in ``A(0)`` (Eq. 2).
+    initial_parent, final_parent : (N,) int arrays
+        The trees ``T(0)`` and ``T(K)`` (``-1``: root).
+    tree_distance : (N,) float array
+        Each robot's distance to its leader along ``T(0)`` (Theorem 3).
+    handover_k, handover_robot, handover_old, handover_new : int arrays
+        One row per hand-over ``p(u) <- p(p(u))`` (Algorithm 2): step, robot, old and new
+        parent; a hand-over acts at the end of its step.
+    final_root : (N,) int array or None
+        The group of each robot at the end (``-1``: none).
+    final_leaders : list of int or None
+        The leader of each group at the end (``-1``: dissolved, R18).
+    regen_k, regen_robot, regen_old, regen_new : int arrays or None
+        Parents changed by each regeneration (R12), acting at the start of its step.
+    regroup_k, regroup_robot, regroup_old, regroup_new : int arrays or None
+        Groups changed by each regeneration (R18).
+    """
+
+    leaders: np.ndarray
+    root: np.ndarray
+    initial_parent: np.ndarray
+    final_parent: np.ndarray
+    tree_distance: np.ndarray
+    handover_k: np.ndarray
+    handover_robot: np.ndarray
+    handover_old: np.ndarray
+    handover_new: np.ndarray
+    final_root: np.ndarray | None = None
+    final_leaders: list | None = None
+    regen_k: np.ndarray | None = None
+    regen_robot: np.ndarray | None = None
+    regen_old: np.ndarray | None = None
+    regen_new: np.ndarray | None = None
+    regroup_k: np.ndarray | None = None
+    regroup_robot: np.ndarray | None = None
+    regroup_old: np.ndarray | None = None
+    regroup_new: np.ndarray | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class Faults(_Record):
+    """Events, faults and Algorithm 1 (R15-R18, R20).
+
+    Attributes
+    ----------
+    events, regenerations, leader_changes, orphan_intervals : lists of dicts
+        Every event applied (R15-R17), every topology change with its Algorithm 1
+        figures and regenerated trees (R12), every leader change, every orphan spell
+        (R18; ``to_step`` ``None`` while still open at the end).
+    final_orphans, mobility_faulty, disconnected : lists of int
+        Robots orphaned, mobility-faulty and disconnected at the end.
+    algorithm1 : dict or None
+        Algorithm 1 figures on ``A(0)`` (R20).
+    """
+
+    events: list = field(default_factory=list)
+    regenerations: list = field(default_factory=list)
+    leader_changes: list = field(default_factory=list)
+    orphan_intervals: list = field(default_factory=list)
+    final_orphans: list = field(default_factory=list)
+    mobility_faulty: list = field(default_factory=list)
+    disconnected: list = field(default_factory=list)
+    algorithm1: dict | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class HerdingFigures(_Record):
+    """Herding (R14): ``goals`` (one ``[x, y]`` or ``None`` per group, or ``None`` without
+    herding) and its two completion figures, ``goal_step`` (every herding leader within
+    ``eps`` of its goal) and ``complete_step`` (that and Eq. 15)."""
+
+    goals: list | None = None
+    goal_step: int | None = None
+    complete_step: int | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class ObstacleFigures(_Record):
+    """Obstacles (R19): ``polygons`` (vertex lists, ``None`` without obstacles),
+    ``inside`` ``(K+1,)`` robots inside an obstacle after each step (``None`` when not
+    known per step), ``inside_final`` (at the final positions)."""
+
+    polygons: list | None = None
+    inside: np.ndarray | None = None
+    inside_final: int | None = None
+
+
+# flat name (the result's fields before the grouping; run.json / result.npz names) ->
+# (sub-record, attribute), in the order of the flat fields
+FLAT_NAMES: dict[str, tuple[str, str]] = {
+    **{n: ("motion", n) for n in (
+        "initial_positions", "final_positions", "trajectory", "lyapunov",
+        "max_parent_distance", "max_distance_to_leader", "path_length", "counted",
+        "counted_path_length", "group_connected")},
+    **{n: ("trees", n) for n in (
+        "leaders", "root", "initial_parent", "final_parent", "tree_distance", "handover_k",
+        "handover_robot", "handover_old", "handover_new", "final_root", "final_leaders",
+        "regen_k", "regen_robot", "regen_old", "regen_new", "regroup_k", "regroup_robot",
+        "regroup_old", "regroup_new")},
+    **{n: ("faults", n) for n in (
+        "events", "regenerations", "leader_changes", "orphan_intervals", "final_orphans",
+        "mobility_faulty", "disconnected", "algorithm1")},
+    "herding_goals": ("herding", "goals"),
+    "herding_goal_step": ("herding", "goal_step"),
+    "herding_complete_step": ("herding", "complete_step"),
+    "obstacles": ("obstacle_info", "polygons"),
+    "inside_obstacle": ("obstacle_info", "inside"),
+    "inside_obstacle_final": ("obstacle_info", "inside_final"),
+}
+_SUB = {"motion": Motion, "trees": Trees, "faults": Faults, "herding": HerdingFigures,
+        "obstacle_info": ObstacleFigures}
+# the header fields, stored as they are
+_HEADER = ("n_robots", "dt", "sensing_range", "merge_radius", "max_speed", "k_max", "steps",
+           "k_stop", "converged", "truncated", "controller", "seed", "version", "wall_time")
 
 _ARRAYS = (
     "initial_positions",
@@ -53,63 +258,51 @@ _ARRAYS = (
     "regroup_old",
     "regroup_new",
 )
-
-
-def _log_arrays(log):
-    """Concatenate a ``[(k, robots, old, new), ...]`` log into four int arrays."""
-    if not log:
-        e = np.empty(0, dtype=np.intp)
-        return e, e, e, e
-    k = np.concatenate([np.full(r.size, kk) for kk, r, _, _ in log])
-    return tuple(
-        np.asarray(a, dtype=np.intp)
-        for a in (k, np.concatenate([r for _, r, _, _ in log]),
-                  np.concatenate([o for _, _, o, _ in log]),
-                  np.concatenate([n for _, _, _, n in log]))
-    )
+# run.json keys in the order the flat result wrote them
+_META = (
+    "n_robots", "dt", "sensing_range", "merge_radius", "max_speed", "k_max", "steps",
+    "k_stop", "converged", "truncated", "controller", "seed", "version", "wall_time",
+    "obstacles", "inside_obstacle_final", "events", "regenerations", "leader_changes",
+    "orphan_intervals", "final_orphans", "mobility_faulty", "disconnected",
+    "final_leaders", "algorithm1", "herding_goals", "herding_goal_step",
+    "herding_complete_step",
+)
 
 
 @dataclass(frozen=True, eq=False)
 class RunResult:
-    """Everything a run produced.
+    """Everything a run produced: a header and five sub-records.
 
-    Arrays are indexed by step ``k = 0..K`` (``K = k_stop`` or ``k_max``) and robot.
+    Arrays are indexed by step ``k = 0..K`` (``K = k_stop`` or ``k_max``) and robot, and
+    are read-only.  Every sub-record field is also an attribute of the result under its
+    flat name (:data:`FLAT_NAMES`): ``result.trajectory`` is
+    ``result.motion.trajectory``, ``result.herding_goal_step`` is
+    ``result.herding.goal_step``, ``result.obstacles`` is
+    ``result.obstacle_info.polygons``.
 
     Attributes
     ----------
-    trajectory : (K+1, N, 2) float array or None
-        Positions at every step (``None`` when recorded in summary mode).
-    lyapunov : (K+1,) float array
-        ``L`` (Eq. 13) over counted robots.
-    max_parent_distance : (K+1,) float array
-        Largest robot-to-parent distance in the tree in force after step ``k`` (R13).
-    group_connected : (K+1, M) bool array or None
-        Whether each group's induced sensing graph is connected at step ``k`` (R13).
-    path_length : (N,) float array
-        Distance travelled by each robot up to ``K``.
-    handover_k, handover_robot, handover_old, handover_new : int arrays
-        One row per hand-over ``p(u) <- p(p(u))``: step, robot, old and new parent.
+    n_robots, dt, sensing_range, merge_radius, max_speed, k_max : int / float
+        ``N``, ``dt`` (R1), ``S_R``, ``eps``, ``S_m``, ``k_max``.
+    steps : int
+        ``K``, the steps run.
     k_stop : int or None
         Eq. (15); ``None`` when the run was truncated at ``k_max``.
-    obstacles : list or None
-        The obstacles' vertex lists (R19), ``None`` without obstacles.
-    inside_obstacle : (K+1,) int array or None
-        Robots inside an obstacle after each step (from the trajectory, after the run);
-        ``None`` without obstacles or in summary recording.
-    inside_obstacle_final : int or None
-        Robots inside an obstacle at the final positions.
-    events, regenerations, leader_changes, orphan_intervals : lists of dicts
-        Every event applied (R15-R17), every topology change with its Algorithm 1
-        figures and regenerated trees (R12), every leader change, every orphan spell
-        (R18).  ``regen_*`` / ``regroup_*`` arrays log the parents and groups each
-        regeneration changed (step, robot, old, new).
-    counted_path_length : (N,) float array or None
-        Distance travelled while counted in ``L`` and the stop (Eq. 14 under faults);
-        ``None`` in runs without events (then ``path_length`` of the counted robots).
-    algorithm1 : dict or None
-        Algorithm 1 figures on ``A(0)`` (R20).
-    herding_goal_step, herding_complete_step : int or None
-        R14's two completion figures.
+    converged, truncated : bool
+        Stopped by Eq. (15) / at ``k_max``.
+    motion : Motion
+    trees : Trees
+    faults : Faults
+    herding : HerdingFigures
+    obstacle_info : ObstacleFigures
+    controller : str
+    seed : int or None
+    config : dict
+        The resolved scenario.
+    version : str
+        The package version that ran it.
+    wall_time : float
+        Seconds the run took.
     """
 
     n_robots: int
@@ -122,152 +315,158 @@ class RunResult:
     k_stop: int | None
     converged: bool
     truncated: bool
-    initial_positions: np.ndarray
-    final_positions: np.ndarray
-    trajectory: np.ndarray | None
-    leaders: np.ndarray
-    root: np.ndarray
-    initial_parent: np.ndarray
-    final_parent: np.ndarray
-    tree_distance: np.ndarray
-    lyapunov: np.ndarray
-    max_parent_distance: np.ndarray
-    max_distance_to_leader: np.ndarray
-    path_length: np.ndarray
-    counted: np.ndarray
-    handover_k: np.ndarray
-    handover_robot: np.ndarray
-    handover_old: np.ndarray
-    handover_new: np.ndarray
-    group_connected: np.ndarray | None
+    motion: Motion
+    trees: Trees
+    faults: Faults = field(default_factory=Faults)
+    herding: HerdingFigures = field(default_factory=HerdingFigures)
+    obstacle_info: ObstacleFigures = field(default_factory=ObstacleFigures)
     controller: str = "hierarchical"
     seed: int | None = None
     config: dict[str, Any] = field(default_factory=dict)
     version: str = __version__
     wall_time: float = float("nan")
-    obstacles: list | None = None
-    inside_obstacle: np.ndarray | None = None
-    inside_obstacle_final: int | None = None
-    final_root: np.ndarray | None = None
-    counted_path_length: np.ndarray | None = None
-    regen_k: np.ndarray | None = None
-    regen_robot: np.ndarray | None = None
-    regen_old: np.ndarray | None = None
-    regen_new: np.ndarray | None = None
-    regroup_k: np.ndarray | None = None
-    regroup_robot: np.ndarray | None = None
-    regroup_old: np.ndarray | None = None
-    regroup_new: np.ndarray | None = None
-    events: list = field(default_factory=list)
-    regenerations: list = field(default_factory=list)
-    leader_changes: list = field(default_factory=list)
-    orphan_intervals: list = field(default_factory=list)
-    final_orphans: list = field(default_factory=list)
-    mobility_faulty: list = field(default_factory=list)
-    disconnected: list = field(default_factory=list)
-    final_leaders: list | None = None
-    algorithm1: dict | None = None
-    herding_goals: list | None = None
-    herding_goal_step: int | None = None
-    herding_complete_step: int | None = None
 
     # ---------------------------------------------------------------- construction --
     @classmethod
-    def from_simulation(cls, sim, wall_time: float = float("nan"), config=None, seed=None):
-        k_end = sim.k
-        traj = None if sim.trajectory is None else sim.trajectory[: k_end + 1].copy()
-        if sim.handovers:
-            hk = np.concatenate([np.full(r.size, k) for k, r, _, _ in sim.handovers])
-            hr = np.concatenate([r for _, r, _, _ in sim.handovers])
-            ho = np.concatenate([o for _, _, o, _ in sim.handovers])
-            hn = np.concatenate([n for _, _, _, n in sim.handovers])
-        else:
-            hk = hr = ho = hn = np.empty(0, dtype=np.intp)
-        forest = sim.forest
-        obstacles = getattr(sim, "obstacles", None)
+    def from_flat(cls, **values) -> "RunResult":
+        """A result from its flat fields (the names of ``run.json`` and ``result.npz``,
+        :data:`FLAT_NAMES` plus the header and ``config``); absent optional fields take
+        their defaults."""
+        head = {}
+        parts: dict[str, dict] = {name: {} for name in _SUB}
+        for key, value in values.items():
+            if key in FLAT_NAMES:
+                sub, attr = FLAT_NAMES[key]
+                parts[sub][attr] = value
+            elif key in _HEADER or key == "config":
+                head[key] = value
+            else:
+                raise TypeError(f"RunResult has no field {key!r}")
+        return cls(**head, **{sub: _SUB[sub](**kw) for sub, kw in parts.items()})
+
+    @classmethod
+    def from_log(cls, log, wall_time: float = float("nan"), config=None, seed=None,
+                 progress=None) -> "RunResult":
+        """The result of a finished run, from the engine's log record only.
+
+        Parameters
+        ----------
+        log : rendezvous.sim.log.RunLog
+            Filled and finished by the engine
+            (:meth:`rendezvous.sim.engine.Simulation.finish`).
+        wall_time : float
+        config : dict, optional
+            Stored as given.
+        seed : int, optional
+            Stored as given (default: the engine's seed when it is an int).
+        progress : callable, optional
+            ``progress(done, total, phase="connectivity")`` around the post-run group
+            connectivity figures (R13).
+
+        Notes
+        -----
+        The figures computed here from the log, after the run: each group's
+        connectivity at every step (R13, from the trajectory, following group membership
+        over time; or as measured during a summary run) and the robots inside obstacles
+        at every step (R19).
+        """
+        from .sim.log import change_arrays
+
+        k_end = int(log.steps)
+        traj = None if log.trajectory is None else log.trajectory[: k_end + 1].copy()
+        hk, hr, ho, hn = change_arrays(log.handovers)
         connected = None
-        membership = getattr(sim, "membership", None)
-        if getattr(sim, "connectivity", "auto") == "off":
+        if log.connectivity == "off":
             pass
         elif traj is None:
-            live = getattr(sim, "group_connected_live", None)
+            live = log.group_connected_live
             connected = None if live is None else live[: k_end + 1].copy()
         else:
-            if membership is not None and len(membership) > 1:
-                connected = group_connectivity_segments(traj, membership, sim.sensing_range,
-                                                        obstacles=obstacles)
+            if progress is not None:
+                progress(0, 1, phase="connectivity")
+            if len(log.membership) > 1:
+                connected = group_connectivity_segments(traj, log.membership, log.sensing_range,
+                                                        obstacles=log.obstacles)
             else:
-                connected = group_connectivity(traj, forest.root, forest.leaders, sim.sensing_range,
-                                               obstacles=obstacles)
-        counted = sim._counted.copy()
-        ev = {}
-        if hasattr(sim, "event_log"):
-            rk, rr, ro, rn = _log_arrays(sim.regen_log)
-            gk, gr, go, gn = _log_arrays(sim.regroup_log)
-            orphan_iv = list(sim.orphan_intervals) + [
-                {"robot": u, "from_step": s0, "to_step": None}
-                for u, s0 in sorted(sim._orphan_since.items())
-            ]
-            herd = sim.herding
-            ev = dict(
-                final_root=sim.root.copy(),
-                counted_path_length=None if sim.counted_path is None else sim.counted_path.copy(),
+                connected = group_connectivity(traj, log.initial_root, log.leaders,
+                                               log.sensing_range, obstacles=log.obstacles)
+            if progress is not None:
+                progress(1, 1, phase="connectivity")
+        rk, rr, ro, rn = change_arrays(log.regen_log)
+        gk, gr, go, gn = change_arrays(log.regroup_log)
+        goals = log.herding_goals
+        obst = obstacle_fields(log.obstacles, traj, log.final_positions,
+                               counted=None if log.inside_obstacle is None
+                               else log.inside_obstacle[: k_end + 1].copy())
+        return cls(
+            n_robots=int(log.n_robots),
+            dt=log.dt,
+            sensing_range=log.sensing_range,
+            merge_radius=log.merge_radius,
+            max_speed=log.max_speed,
+            k_max=log.k_max,
+            steps=k_end,
+            k_stop=log.k_stop,
+            converged=bool(log.terminated),
+            truncated=bool(log.truncated),
+            motion=Motion(
+                initial_positions=log.initial_positions.copy(),
+                final_positions=log.final_positions.copy(),
+                trajectory=traj,
+                lyapunov=log.lyapunov[: k_end + 1].copy(),
+                max_parent_distance=log.max_parent_distance[: k_end + 1].copy(),
+                max_distance_to_leader=log.max_distance_to_leader[: k_end + 1].copy(),
+                path_length=log.path_length.copy(),
+                counted=log.counted.copy(),
+                counted_path_length=None if log.counted_path is None else log.counted_path.copy(),
+                group_connected=connected,
+            ),
+            trees=Trees(
+                leaders=log.leaders.copy(),
+                root=log.initial_root.copy(),
+                initial_parent=log.initial_parent.copy(),
+                final_parent=log.final_parent.copy(),
+                tree_distance=log.tree_distance.copy(),
+                handover_k=hk, handover_robot=hr, handover_old=ho, handover_new=hn,
+                final_root=log.final_root.copy(),
+                final_leaders=list(log.final_leaders),
                 regen_k=rk, regen_robot=rr, regen_old=ro, regen_new=rn,
                 regroup_k=gk, regroup_robot=gr, regroup_old=go, regroup_new=gn,
-                events=list(sim.event_log),
-                regenerations=list(sim.regenerations),
-                leader_changes=list(sim.leader_changes),
-                orphan_intervals=orphan_iv,
-                final_orphans=np.flatnonzero(
-                    sim.active & ~sim.is_leader & (sim.root < 0)).tolist(),
-                mobility_faulty=np.flatnonzero(sim.mobile).tolist(),
-                disconnected=np.flatnonzero(sim.comm_down).tolist(),
-                final_leaders=[int(x) for x in sim.leaders_now],
-                algorithm1=sim.algorithm1,
-                herding_goals=None if herd is None else [
+            ),
+            faults=Faults(
+                events=list(log.events),
+                regenerations=list(log.regenerations),
+                leader_changes=list(log.leader_changes),
+                orphan_intervals=log.orphan_spells(),
+                final_orphans=list(log.final_orphans),
+                mobility_faulty=list(log.mobility_faulty),
+                disconnected=list(log.disconnected),
+                algorithm1=log.algorithm1,
+            ),
+            herding=HerdingFigures(
+                goals=None if goals is None else [
                     None if not np.isfinite(g).all() else [float(g[0]), float(g[1])]
-                    for g in herd.goals],
-                herding_goal_step=sim.herding_goal_step,
-                herding_complete_step=sim.herding_complete_step,
-            )
-        return cls(
-            n_robots=int(sim.q0.shape[0]),
-            dt=sim.dt,
-            sensing_range=sim.sensing_range,
-            merge_radius=sim.merge_radius,
-            max_speed=sim.max_speed,
-            k_max=sim.k_max,
-            steps=int(k_end),
-            k_stop=sim.k_stop,
-            converged=bool(sim.terminated),
-            truncated=bool(sim.truncated),
-            initial_positions=sim.q0.copy(),
-            final_positions=sim.q.copy(),
-            trajectory=traj,
-            leaders=forest.leaders.copy(),
-            root=forest.root.copy(),
-            initial_parent=forest.parent.copy(),
-            final_parent=sim.parent.copy(),
-            tree_distance=forest.distance.copy(),
-            lyapunov=sim.lyapunov[: k_end + 1].copy(),
-            max_parent_distance=sim.max_parent_distance[: k_end + 1].copy(),
-            max_distance_to_leader=sim.max_distance_to_leader[: k_end + 1].copy(),
-            path_length=sim.path_length.copy(),
-            counted=counted,
-            handover_k=hk.astype(np.intp),
-            handover_robot=hr.astype(np.intp),
-            handover_old=ho.astype(np.intp),
-            handover_new=hn.astype(np.intp),
-            group_connected=connected,
-            controller=getattr(sim.controller, "name", type(sim.controller).__name__),
-            seed=seed if seed is not None else (sim.seed if isinstance(sim.seed, int) else None),
+                    for g in goals],
+                goal_step=log.herding_goal_step,
+                complete_step=log.herding_complete_step,
+            ),
+            obstacle_info=ObstacleFigures(
+                polygons=obst.get("obstacles"),
+                inside=obst.get("inside_obstacle"),
+                inside_final=obst.get("inside_obstacle_final"),
+            ),
+            controller=log.controller,
+            seed=seed if seed is not None else (log.seed if isinstance(log.seed, int) else None),
             config=dict(config or {}),
             wall_time=wall_time,
-            **obstacle_fields(obstacles, traj, sim.q,
-                              counted=None if getattr(sim, "inside_obstacle", None) is None
-                              else sim.inside_obstacle[: k_end + 1].copy()),
-            **ev,
         )
+
+    def flat(self) -> dict[str, Any]:
+        """Every field under its flat name (header, :data:`FLAT_NAMES`, ``config``)."""
+        out = {name: getattr(self, name) for name in _HEADER}
+        out.update({name: getattr(self, name) for name in FLAT_NAMES})
+        out["config"] = self.config
+        return out
 
     # -------------------------------------------------------------------- metrics --
     @property
@@ -404,7 +603,11 @@ class RunResult:
 
     # ------------------------------------------------------------------ save/load --
     def save(self, directory, figures: bool = True) -> Path:
-        """Write ``metrics.json``, ``config.yaml``, ``result.npz`` and the figures."""
+        """Write ``metrics.json``, ``config.yaml``, ``result.npz`` and the figures.
+
+        ``run.json`` and ``result.npz`` hold the flat fields (:data:`FLAT_NAMES`), the
+        same files as before the sub-records.
+        """
         import yaml
 
         d = Path(directory)
@@ -415,11 +618,7 @@ class RunResult:
             if value is not None:
                 arrays[name] = np.asarray(value)
         atomic_savez(d / "result.npz", **arrays)
-        meta = {
-            f.name: getattr(self, f.name)
-            for f in fields(self)
-            if f.name not in _ARRAYS and f.name != "config"
-        }
+        meta = {name: getattr(self, name) for name in _META}
         atomic_write_json(d / "run.json", meta)
         atomic_write_json(d / "metrics.json", self.to_dict())
         atomic_write_text(d / "config.yaml", yaml.safe_dump(self.config, sort_keys=False))
@@ -431,14 +630,18 @@ class RunResult:
 
     @classmethod
     def load(cls, directory) -> "RunResult":
+        """Read a folder written by :meth:`save` (also by versions before the
+        sub-records: the files are the same)."""
         import yaml
 
         d = Path(directory)
         meta = json.loads((d / "run.json").read_text())
         with np.load(d / "result.npz") as z:
-            arrays = {name: (z[name] if name in z.files else None) for name in _ARRAYS}
+            arrays = {name: z[name] for name in _ARRAYS if name in z.files}
         config = yaml.safe_load((d / "config.yaml").read_text()) or {}
-        return cls(**meta, **arrays, config=config)
+        for name in _ARRAYS:  # absent optional arrays (written as missing) stay None
+            arrays.setdefault(name, None)
+        return cls.from_flat(**meta, **arrays, config=config)
 
     def plot(self, kind: str = "trajectories", ax=None):
         """Plot ``"trajectories"`` (Fig. 4 style) or ``"convergence"`` (Fig. 5 style)."""
@@ -449,3 +652,13 @@ class RunResult:
         if kind == "convergence":
             return plotting.plot_convergence([self], ax=ax)
         raise ValueError(f"unknown plot kind {kind!r}: use 'trajectories' or 'convergence'")
+
+
+def _forward(name: str, sub: str, attr: str) -> property:
+    get = operator.attrgetter(f"{sub}.{attr}")
+    return property(get, doc=f"``{sub}.{attr}`` (the flat name kept for convenience).")
+
+
+for _name, (_sub, _attr) in FLAT_NAMES.items():
+    setattr(RunResult, _name, _forward(_name, _sub, _attr))
+del _name, _sub, _attr

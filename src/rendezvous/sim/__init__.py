@@ -1,5 +1,11 @@
-"""The simulator: one stateful engine that owns time, the RNG, events and logging."""
+"""The simulator: one stateful engine that owns time, the RNG, events and logging.
+
+:mod:`~rendezvous.sim.engine` (the step loop), :mod:`~rendezvous.sim.log` (the record the
+engine fills, from which a :class:`~rendezvous.results.RunResult` is built),
+:mod:`~rendezvous.sim.events` (one class per event kind, with its validation and effect).
+"""
 
 from .engine import Simulation, StepInfo
+from .log import RunLog
 
-__all__ = ["Simulation", "StepInfo"]
+__all__ = ["Simulation", "StepInfo", "RunLog"]

@@ -39,6 +39,7 @@ from ..grouping import Forest, elect_leader, regenerate_groups
 from ..metrics import connectivity_at
 from ..sensing import Frames, SensingModel, make_sensor
 from .events import EventSchedule, Herding, wander_velocity
+from .log import RunLog
 
 __all__ = ["Simulation", "StepInfo", "LIVE_CONNECTIVITY_LIMIT"]
 
@@ -181,26 +182,50 @@ class Simulation:
         self.controller.reset(problem, self.rng)
         self._refresh_masks()
         k1 = self.k_max + 1
-        self.trajectory = np.empty((k1, n, 2)) if self.record == "full" else None
-        if self.trajectory is not None:
-            self.trajectory[0] = self.q
-        self.lyapunov = np.full(k1, np.nan)
-        self.max_parent_distance = np.full(k1, np.nan)
-        self.max_distance_to_leader = np.full(k1, np.nan)
-        # without a trajectory, each group's connectivity (R13) is measured during the run
-        # (one sparse graph per step) up to LIVE_CONNECTIVITY_LIMIT robots
-        self.group_connected_live = (
-            np.ones((k1, len(self.forest.leaders)), dtype=bool)
-            if self.trajectory is None and n <= LIVE_CONNECTIVITY_LIMIT
-            and self.connectivity == "auto" else None
+        full = self.record == "full"
+        forest = self.forest
+        self.log = log = RunLog(
+            n_robots=n,
+            dt=self.dt,
+            sensing_range=self.sensing_range,
+            merge_radius=self.merge_radius,
+            max_speed=self.max_speed,
+            k_max=self.k_max,
+            controller=getattr(self.controller, "name", type(self.controller).__name__),
+            seed=self.seed,
+            initial_positions=self.q0.copy(),
+            leaders=forest.leaders.copy(),
+            initial_root=forest.root.copy(),
+            initial_parent=forest.parent.copy(),
+            tree_distance=forest.distance.copy(),
+            trajectory=np.empty((k1, n, 2)) if full else None,
+            lyapunov=np.full(k1, np.nan),
+            max_parent_distance=np.full(k1, np.nan),
+            max_distance_to_leader=np.full(k1, np.nan),
+            path_length=np.zeros(n),
+            obstacles=self.obstacles,
+            herding_goals=None if self.herding is None else self.herding.goals.copy(),
+            connectivity=self.connectivity,
+            dynamics=getattr(self.dynamics, "name", type(self.dynamics).__name__),
+            # without a trajectory, each group's connectivity (R13) is measured during the
+            # run (one sparse graph per step) up to LIVE_CONNECTIVITY_LIMIT robots
+            group_connected_live=(
+                np.ones((k1, len(forest.leaders)), dtype=bool)
+                if not full and n <= LIVE_CONNECTIVITY_LIMIT and self.connectivity == "auto"
+                else None
+            ),
+            # without a trajectory, robots inside an obstacle are counted during the run
+            inside_obstacle=(
+                np.zeros(k1, dtype=np.intp) if not full and self.obstacles is not None else None
+            ),
         )
-        # without a trajectory, robots inside an obstacle are counted during the run
-        self.inside_obstacle = (
-            np.zeros(k1, dtype=np.intp)
-            if self.trajectory is None and self.obstacles is not None else None
-        )
-        self.path_length = np.zeros(n)
-        self.handovers: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]] = []
+        if full:
+            log.trajectory[0] = self.q
+        # the hot loop writes through these names (the log's own arrays)
+        self._traj = log.trajectory
+        self._lyap = log.lyapunov
+        self._dmax = log.max_distance_to_leader
+        self._path = log.path_length
         self.k_stop: int | None = None
         self.terminated = False
         self.truncated = False
@@ -219,21 +244,11 @@ class Simulation:
         self._mobile_t = np.empty(0)
         self._mobile_omega = np.empty((0, 2))
         self._mobile_phase = np.empty((0, 2))
-        self.event_log: list[dict] = []
-        self.regenerations: list[dict] = []
-        self.leader_changes: list[dict] = []
-        self.orphan_intervals: list[dict] = []
-        self._orphan_since: dict[int, int] = {}
-        self.regen_log: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]] = []
-        self.regroup_log: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]] = []
-        self.membership: list[tuple[int, np.ndarray, np.ndarray]] = [
-            (0, self.root.copy(), self.leaders_now.copy())
-        ]
+        log = self.log
+        log.membership.append((0, self.root.copy(), self.leaders_now.copy()))
         self.herding_on = np.zeros(m, dtype=bool)
         self._herding_live = False
         self._at_goal = False
-        self.herding_goal_step: int | None = None
-        self.herding_complete_step: int | None = None
         steps = self.events.steps
         self._event_steps = steps
         self._event_ptr = 0
@@ -241,7 +256,7 @@ class Simulation:
         self._stop_from = self.events.last_step
         self._plain = not len(self.events) and self.herding is None
         # distance travelled while counted (Eq. 14 under faults, R16-R17)
-        self.counted_path = np.zeros(n) if len(self.events) else None
+        self._counted_path = log.counted_path = np.zeros(n) if len(self.events) else None
         self._a1_rng = None
         if self.use_algorithm1 and self.loss_probability > 0:
             # a fixed child of the run's seed: the same after every reset(), and it never
@@ -250,9 +265,8 @@ class Simulation:
             self._a1_rng = np.random.default_rng(
                 np.random.SeedSequence(ss.entropy, spawn_key=tuple(ss.spawn_key) + (7919,))
             )
-        self.algorithm1 = None
         if self.use_algorithm1:
-            self.algorithm1 = self._run_algorithm1(self._current_graph())
+            log.algorithm1 = self._run_algorithm1(self._current_graph())
 
     def _refresh_masks(self) -> None:
         # robots that count in L, D_sum and the stop: active, non-leader, with a leader
@@ -268,18 +282,19 @@ class Simulation:
         x = d[:, 0]
         y = d[:, 1]
         dl = np.sqrt(x * x + y * y)
-        self.lyapunov[k] = dl.sum()
+        self._lyap[k] = dl.sum()
         dmax = dl.max() if dl.size else 0.0
-        self.max_distance_to_leader[k] = dmax
-        if self.trajectory is None:
+        self._dmax[k] = dmax
+        if self._traj is None:
             # no trajectory to compute it from afterwards: measure it now (R13, R19)
-            self.max_parent_distance[k] = self._parent_distance(q, self.parent)
-            if self.inside_obstacle is not None:
-                self.inside_obstacle[k] = self.obstacles.contains(q).sum()
-            if self.group_connected_live is not None:
+            log = self.log
+            log.max_parent_distance[k] = self._parent_distance(q, self.parent)
+            if log.inside_obstacle is not None:
+                log.inside_obstacle[k] = self.obstacles.contains(q).sum()
+            if log.group_connected_live is not None:
                 alive = np.flatnonzero(self.leaders_now >= 0)
                 if alive.size:
-                    self.group_connected_live[k, alive] = connectivity_at(
+                    log.group_connected_live[k, alive] = connectivity_at(
                         q, self.root, self.leaders_now[alive], self.sensing_range,
                         self.obstacles,
                     )
@@ -310,20 +325,20 @@ class Simulation:
         q_next = self.dynamics.step(self.q, v, self.dt, self._q_next)
         self._q_next = self.q
         self.q = q_next
-        self.path_length += self.dt * speed
-        if self.counted_path is not None:
-            self.counted_path += (self.dt * speed) * self._counted_f
+        self._path += self.dt * speed
+        if self._counted_path is not None:
+            self._counted_path += (self.dt * speed) * self._counted_f
         new_parent = cmd.new_parent
         if new_parent is not None:
             changed = np.flatnonzero(new_parent != self.parent)
             if changed.size:
-                self.handovers.append(
+                self.log.handovers.append(
                     (k, changed, self.parent[changed], new_parent[changed].astype(np.intp))
                 )
                 self.parent = np.array(new_parent, dtype=np.intp, copy=True)
         self.k = k
-        if self.trajectory is not None:
-            self.trajectory[k] = q_next
+        if self._traj is not None:
+            self._traj[k] = q_next
         dmax = self._measure(k)
         if self._herding_live:
             self._check_herding(k, dmax)
@@ -380,10 +395,11 @@ class Simulation:
         d = row_norm(self.herding.goals[g] - self.q[self.leaders_now[g]])
         self._at_goal = bool((d <= self.merge_radius).all())
         if self._at_goal:
-            if self.herding_goal_step is None:
-                self.herding_goal_step = k
-            if self.herding_complete_step is None and dmax <= self.merge_radius:
-                self.herding_complete_step = k
+            log = self.log
+            if log.herding_goal_step is None:
+                log.herding_goal_step = k
+            if log.herding_complete_step is None and dmax <= self.merge_radius:
+                log.herding_complete_step = k
 
     def _current_graph(self) -> sp.csr_matrix:
         """``A(k)`` of the active robots at the current positions, failed links removed."""
@@ -468,7 +484,7 @@ class Simulation:
                     self.comm_down[r] = True
             if ev.changes_topology:
                 causes.append(ev.index)
-            self.event_log.append(rec)
+            self.log.events.append(rec)
         if causes:
             self._regenerate(k, affected, causes, before)
         self._refresh_masks()
@@ -504,7 +520,7 @@ class Simulation:
         self.is_leader = is_leader
         self.leaders_now = self.leaders_now.copy()
         self.leaders_now[m] = new
-        self.leader_changes.append(
+        self.log.leader_changes.append(
             {"step": k, "group": m, "old_leader": r, "new_leader": None if new < 0 else new,
              "policy": policy}
         )
@@ -518,25 +534,27 @@ class Simulation:
         forest, regrouped = regenerate_groups(graph, leaders, self.root, self.parent,
                                               self.active, affected)
         root, parent = forest.root, forest.parent
+        log = self.log
         changed = np.flatnonzero(parent != old_parent)
         if changed.size:
-            self.regen_log.append((k, changed, old_parent[changed], parent[changed]))
+            log.regen_log.append((k, changed, old_parent[changed], parent[changed]))
         moved = np.flatnonzero(root != old_root)
         if moved.size:
-            self.regroup_log.append((k, moved, old_root[moved], root[moved]))
+            log.regroup_log.append((k, moved, old_root[moved], root[moved]))
         self.root = root
         self.parent = parent
         orphans = np.flatnonzero(self.active & ~self.is_leader & (root < 0))
+        since = log.orphan_open
         for u in orphans.tolist():  # bookkeeping over the (few) orphans
-            self._orphan_since.setdefault(u, k)
-        for u in list(self._orphan_since):
+            since.setdefault(u, k)
+        for u in list(since):
             if u not in set(orphans.tolist()):
-                self.orphan_intervals.append(
-                    {"robot": u, "from_step": self._orphan_since.pop(u), "to_step": k}
+                log.orphan_intervals.append(
+                    {"robot": u, "from_step": since.pop(u), "to_step": k}
                 )
-        self.membership.append((k, root.copy(), self.leaders_now.copy()))
+        log.membership.append((k, root.copy(), self.leaders_now.copy()))
         recv = np.unique(root[regrouped & (root >= 0)])
-        self.regenerations.append({
+        log.regenerations.append({
             "step": k,
             "events": list(causes),
             "regenerated_groups": sorted(set(int(x) for x in affected if x in set(leaders.tolist()))
@@ -553,7 +571,7 @@ class Simulation:
         if self.terminated or self.truncated:
             raise RuntimeError("the run has ended; call reset()")
         self._advance()
-        return StepInfo(self.k, self.terminated, self.truncated, float(self.lyapunov[self.k]))
+        return StepInfo(self.k, self.terminated, self.truncated, float(self._lyap[self.k]))
 
     def parent_history(self) -> np.ndarray:
         """``(K+1, N)`` tree in force after each step, rebuilt from the hand-over log."""
@@ -562,9 +580,9 @@ class Simulation:
         hist[0] = self.forest.parent
         # regenerations act at the start of step k, hand-overs at its end
         changes = defaultdict(list)
-        for k, r, _, new in self.regen_log:
+        for k, r, _, new in self.log.regen_log:
             changes[k].append((r, new))
-        for k, r, _, new in self.handovers:
+        for k, r, _, new in self.log.handovers:
             changes[k].append((r, new))
         for k in range(1, self.k + 1):  # a loop over time, outside the simulation step
             hist[k] = hist[k - 1]
@@ -572,23 +590,47 @@ class Simulation:
                 hist[k, r] = new
         return hist
 
-    def _finish(self) -> None:
-        """Per-step figures computed from the trajectory, batched over time (R13)."""
-        if self.trajectory is None:
-            return
-        traj = self.trajectory[: self.k + 1]
-        hist = self.parent_history()
-        has = hist >= 0
-        par = np.where(has, hist, np.arange(hist.shape[1])[None, :])
-        e = traj - np.take_along_axis(traj, par[:, :, None], axis=1)
-        dist = np.sqrt(e[..., 0] ** 2 + e[..., 1] ** 2)
-        self.max_parent_distance[: self.k + 1] = dist.max(axis=1) if dist.size else 0.0
+    def finish(self) -> RunLog:
+        """Complete the log of the run so far and return it (:class:`RunLog`).
+
+        Writes the final state (positions, trees, groups, the counted mask, faulty and
+        orphaned robots, leaders) and the steps and stop into the log, and computes the
+        per-step largest robot-to-parent distance (R13) from the trajectory, batched over
+        time.  :meth:`run` calls it at the end; after :meth:`step` calls, call it before
+        :meth:`RunResult.from_log <rendezvous.results.RunResult.from_log>`.  Calling it
+        again gives the same log.
+        """
+        log = self.log
+        k = self.k
+        if self._traj is not None:
+            traj = self._traj[: k + 1]
+            hist = self.parent_history()
+            has = hist >= 0
+            par = np.where(has, hist, np.arange(hist.shape[1])[None, :])
+            e = traj - np.take_along_axis(traj, par[:, :, None], axis=1)
+            dist = np.sqrt(e[..., 0] ** 2 + e[..., 1] ** 2)
+            log.max_parent_distance[: k + 1] = dist.max(axis=1) if dist.size else 0.0
+        log.steps = k
+        log.k_stop = self.k_stop
+        log.terminated = bool(self.terminated)
+        log.truncated = bool(self.truncated)
+        log.final_positions = self.q.copy()
+        log.final_parent = self.parent.copy()
+        log.final_root = self.root.copy()
+        log.counted = self._counted.copy()
+        log.final_orphans = np.flatnonzero(self.active & ~self.is_leader & (self.root < 0)).tolist()
+        log.mobility_faulty = np.flatnonzero(self.mobile).tolist()
+        log.disconnected = np.flatnonzero(self.comm_down).tolist()
+        log.final_leaders = [int(x) for x in self.leaders_now]
+        return log
 
     def run(self, progress=None, progress_every: int = 200, config=None, seed=None):
         """Run to the stop condition or ``k_max`` and return a :class:`RunResult`.
 
         ``progress(k, k_max)`` is called every ``progress_every`` steps; ``config`` and
-        ``seed`` are stored in the result as given.
+        ``seed`` are stored in the result as given.  The result is built from the log
+        only (:meth:`finish`, :meth:`RunResult.from_log
+        <rendezvous.results.RunResult.from_log>`).
         """
         from ..results import RunResult
 
@@ -598,8 +640,8 @@ class Simulation:
             advance()
             if progress is not None and self.k % progress_every == 0:
                 progress(self.k, self.k_max)
-        self._finish()
+        log = self.finish()
         wall = time.perf_counter() - t0
         if progress is not None:
             progress(self.k, self.k_max)
-        return RunResult.from_simulation(self, wall_time=wall, config=config, seed=seed)
+        return RunResult.from_log(log, wall_time=wall, config=config, seed=seed)
