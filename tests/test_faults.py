@@ -38,7 +38,7 @@ def test_reconnection_with_no_neighbour_in_reach_is_an_orphan():
     q = [[0, 0], [0.5, 0], [1.0, 0], [1.7, 0]]
     ev = [{"t": 0, "kind": "comm_fault", "robot": 3, "label": "c"},
           {"t": 500, "kind": "reconnect", "robot_of": "c"}]
-    r = rv.run(scen(ev, positions=q))
+    r = rv.run(scen(ev, positions=q, **{"arena.x": [-1.5, 2.0]}))  # robot 3 in the arena
     last = r.regenerations[-1]
     assert last["step"] == 501 and last["orphans"] == [3]
     assert r.final_orphans == [3] and r.disconnected == []

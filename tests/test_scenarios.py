@@ -93,7 +93,7 @@ def test_leader_out_of_range():
 
 
 def test_disconnected_initial_graph():
-    data = tiny_scenario(**{"robots.deployment.positions": [[0, 0], [0.5, 0], [3, 0]]})
+    data = tiny_scenario(**{"robots.deployment.positions": [[0, 0], [0.5, 0], [1.4, 0]]})
     msg = _err(data, DisconnectedGraphError)
     assert "disconnected" in msg and "2 components" in msg
 
@@ -138,6 +138,7 @@ def test_all_errors_are_rendezvous_errors():
 def test_huge_full_trajectory_is_refused_with_advice():
     data = {
         "robots": {"count": 40000, "deployment": {"kind": "grid", "spacing": 0.5}},
+        "arena": {"x": [0, 100], "y": [0, 100]},
         "leaders": {"ids": [0]},
         "controller": {"name": "hierarchical", "safe_range": 0.4},
         "k_max": 20000,
@@ -211,3 +212,55 @@ def test_a_boolean_that_is_no_choice_names_the_choices(tmp_path):
     assert "expected one of 'full', 'summary'" in msg
     # booleans where a boolean is meant stay booleans
     assert load_scenario(tiny_scenario(**{"algorithm1.enabled": False})).algorithm1.enabled is False
+
+
+# ---------------------------------------------------------------- issue 8, item 8 --
+@pytest.mark.parametrize("over, needle", [
+    ({"merge_radius": 0.8}, "merge_radius (eps) 0.8 must be below robots.sensing_range (S_R) 0.8"),
+    ({"merge_radius": 1.0}, "eps << S_R"),
+    ({"controller.safe_range": 0.9}, "controller.safe_range (SSR) 0.9 must lie in [merge_radius, "
+                                     "sensing_range] = [0.1, 0.8]"),
+    ({"controller.safe_range": 0.05}, "eps <= SSR = k S_R with k <= 1"),
+    ({"robots.deployment.positions": [[0, 0], [0.5, 0], [1.6, 0]]},
+     "robot 2 at (1.6, 0) is outside the arena x: [-1.5, 1.5], y: [-1.5, 1.5]"),
+    ({"robots.deployment": {"kind": "uniform", "min_separation": 0.8}, "robots.count": 5},
+     "min_separation 0.8 must be below robots.sensing_range 0.8"),
+    ({"leaders": {"count": 5}}, "leaders.count is 5 but there are only 4 robots"),
+])
+def test_what_the_model_excludes_is_refused_with_the_rule(over, needle):
+    assert needle in _err(tiny_scenario(**over))
+
+
+def test_boundaries_the_model_allows():
+    # SSR = eps (Scenario 5) and SSR = S_R are both allowed; so is a robot on the border
+    for ssr in (0.1, 0.8):
+        assert load_scenario(tiny_scenario(**{"controller.safe_range": ssr}))
+    q = [[-1.5, 0], [-1.0, 0], [-0.5, 0]]
+    assert run(tiny_scenario(**{"robots.deployment.positions": q})).converged
+    # a controller without a safe range is not held to it
+    assert load_scenario(tiny_scenario(controller={"name": "consensus"}))
+
+
+def test_grid_and_file_deployments_outside_the_arena(tmp_path):
+    data = tiny_scenario(**{"robots.deployment": {"kind": "grid", "spacing": 0.5},
+                            "robots.count": 64})
+    msg = _err(data)
+    assert "a grid of 64 robots at spacing 0.5 spans 3.5 x 3.5 m" in msg
+    assert "outside the arena" in msg and "enlarge it" in msg
+    np.save(tmp_path / "q.npy", np.array([[0, 0], [0.5, 0], [0.5, 9]]))
+    data = tiny_scenario(**{"robots.deployment": {"kind": "file", "file": str(tmp_path / "q.npy")}})
+    assert "robot 2 at (0.5, 9) is outside the arena" in _err(data)
+
+
+def test_implausible_values_warn_once_each():
+    from rendezvous.errors import ScenarioWarning
+
+    with pytest.warns(ScenarioWarning, match="more than half of sensing_range"):
+        setup(tiny_scenario(merge_radius=0.45, **{"controller.safe_range": 0.5}))
+    with pytest.warns(ScenarioWarning, match=r"max_speed \* dt = 0.33 m, more than merge_radius"):
+        setup(tiny_scenario(**{"robots.max_speed": 10.0}))
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        setup(tiny_scenario())  # the paper's values: no warning

@@ -11,6 +11,7 @@ change in one (say, random frames) never shifts another.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -20,12 +21,13 @@ import scipy.sparse as sp
 from .controllers import get_controller_class
 from .controllers.base import Controller
 from .deployment import jittered_grid, load_positions, random_connected, validate_positions
-from .errors import DisconnectedGraphError, ScenarioError
+from .errors import DisconnectedGraphError, ScenarioError, ScenarioWarning
 from .graph import connected_components, disk_graph
 from .grouping import Forest, build_forest
 from .obstacles import Obstacles
 from .results import RunResult  # noqa: F401  (re-exported type)
 from .scenarios import Scenario, load_scenario
+from .scenarios.config import check_in_arena, scenario_warnings
 from .sensing import Frames, random_frames
 from .sim import Simulation
 from .sim.events import EventSchedule, Herding, resolve_events
@@ -149,6 +151,13 @@ def deploy(scenario: Scenario, rng: np.random.Generator) -> np.ndarray:
             obstacles=Obstacles.from_config(scenario.obstacles),
         )
     q = validate_positions(q, min_separation=d.min_separation if d.kind == "uniform" else 0.0)
+    if d.kind == "grid":
+        span = q.max(axis=0) - q.min(axis=0)
+        where = (f"robots.deployment (a grid of {q.shape[0]} robots at spacing {d.spacing:g} "
+                 f"spans {span[0]:g} x {span[1]:g} m)")
+    else:
+        where = f"robots.deployment ({d.file})" if d.kind == "file" else "robots.deployment"
+    check_in_arena(q, a, where)
     obstacles = Obstacles.from_config(scenario.obstacles)
     if obstacles is not None and d.kind != "uniform":
         inside = np.flatnonzero(obstacles.contains(q))
@@ -202,6 +211,8 @@ def _initial_graph(scenario, seed: int | None):
     seed = scenario.seed if seed is None else int(seed)
     if seed < 0:
         raise ScenarioError(f"seed must be a non-negative integer, got {seed}")
+    for text in scenario_warnings(scenario):
+        warnings.warn(text, ScenarioWarning, stacklevel=3)
     streams = seed_streams(seed)
     q = deploy(scenario, streams["deployment"])
     graph = disk_graph(q, scenario.robots.sensing_range, Obstacles.from_config(scenario.obstacles))

@@ -31,6 +31,13 @@ class MissingExtraError(RendezvousError, ImportError):
     """An optional dependency is needed but not installed."""
 
 
+class ScenarioWarning(UserWarning):
+    """A scenario the model allows but that is implausible (e.g. ``eps`` near ``S_R``).
+
+    The command line prints it as one line ``warning: ...`` on standard error.
+    """
+
+
 def did_you_mean(word: str, choices: Iterable[str]) -> str:
     """Return ``" (did you mean 'x'?)"`` for the closest choice, or ``""``."""
     close = difflib.get_close_matches(str(word), list(choices), n=1, cutoff=0.6)

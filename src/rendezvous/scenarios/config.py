@@ -38,6 +38,8 @@ from pydantic import (
     model_validator,
 )
 
+import numpy as np
+
 from ..errors import ScenarioError, did_you_mean
 
 __all__ = [
@@ -56,6 +58,7 @@ __all__ = [
     "Algorithm1Config",
     "parse_scenario",
     "format_validation_error",
+    "scenario_warnings",
 ]
 
 
@@ -392,6 +395,46 @@ class Scenario(_Strict):
     faults: FaultsConfig = FaultsConfig()
     algorithm1: Algorithm1Config = Algorithm1Config()
 
+    @property
+    def safe_range(self) -> float | None:
+        """``SSR``: the controller's ``safe_range`` parameter, ``None`` without one."""
+        v = self.controller.params.get("safe_range")
+        return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else None
+
+    @model_validator(mode="after")
+    def _model_ranges(self):
+        """What the paper's model excludes (Sec. III-A, III-B): ``eps < S_R`` and
+        ``eps <= SSR <= S_R`` (``SSR = k S_R``, ``k <= 1``; Scenario 5 has ``SSR = eps``)."""
+        eps, s_r = self.merge_radius, self.robots.sensing_range
+        if eps >= s_r:
+            raise ValueError(
+                f"merge_radius (eps) {eps:g} must be below robots.sensing_range (S_R) "
+                f"{s_r:g}: two robots merge when closer than eps << S_R (Sec. III-B)"
+            )
+        ssr = self.safe_range
+        if ssr is not None and not eps <= ssr <= s_r:
+            raise ValueError(
+                f"controller.safe_range (SSR) {ssr:g} must lie in [merge_radius, "
+                f"sensing_range] = [{eps:g}, {s_r:g}]: the model needs eps <= SSR = k S_R "
+                "with k <= 1 (Sec. III-A)"
+            )
+        d = self.robots.deployment
+        n = self.robots.count if self.robots.count is not None else (
+            len(d.positions) if d.positions else None)
+        if d.kind == "uniform" and d.min_separation >= s_r and (n or 0) > 1:
+            raise ValueError(
+                f"robots.deployment.min_separation {d.min_separation:g} must be below "
+                f"robots.sensing_range {s_r:g}: robots that far apart never sense each "
+                "other, so A(0) cannot be connected (Sec. III-B)"
+            )
+        if d.kind == "explicit":
+            _check_in_arena(np.asarray(d.positions, dtype=float), self.arena,
+                            "robots.deployment.positions")
+        ld = self.leaders
+        if n is not None and ld.count is not None and ld.count > n:
+            raise ValueError(f"leaders.count is {ld.count} but there are only {n} robots")
+        return self
+
     @model_validator(mode="after")
     def _events_fit(self):
         n = self.robots.count
@@ -440,6 +483,45 @@ class Scenario(_Strict):
     def resolved(self) -> dict[str, Any]:
         """The full configuration with every default filled in (JSON/YAML friendly)."""
         return self.model_dump(mode="json")
+
+
+def _check_in_arena(q, arena: ArenaConfig, what: str) -> None:
+    """Refuse positions outside the arena (the arena bounds every robot, R16)."""
+    (x0, x1), (y0, y1) = arena.x, arena.y
+    out = np.flatnonzero(~((q[:, 0] >= x0) & (q[:, 0] <= x1) & (q[:, 1] >= y0) & (q[:, 1] <= y1)))
+    if out.size:
+        i = int(out[0])
+        raise ScenarioError(
+            f"{what}: robot {i} at ({q[i, 0]:g}, {q[i, 1]:g}) is outside the arena "
+            f"x: [{x0:g}, {x1:g}], y: [{y0:g}, {y1:g}] ({out.size} robot(s) are): "
+            "place robots inside the arena or enlarge it"
+        )
+
+
+def check_in_arena(positions, arena: ArenaConfig, what: str = "deployment") -> None:
+    """:class:`ScenarioError` naming the first robot outside the arena, if any."""
+    _check_in_arena(np.asarray(positions, dtype=float), arena, what)
+
+
+def scenario_warnings(scenario: Scenario) -> list[str]:
+    """What the model allows but is implausible, one sentence each.
+
+    >>> s = parse_scenario({"robots": {"count": 3}, "leaders": {"ids": [0]},
+    ...                     "controller": {"name": "consensus"}, "merge_radius": 0.5})
+    >>> scenario_warnings(s)[0]
+    'merge_radius (eps) 0.5 is more than half of sensing_range (S_R) 0.8: the paper assumes eps << S_R (Sec. III-B)'
+    """
+    out = []
+    eps, s_r = scenario.merge_radius, scenario.robots.sensing_range
+    if eps > 0.5 * s_r:
+        out.append(f"merge_radius (eps) {eps:g} is more than half of sensing_range (S_R) "
+                   f"{s_r:g}: the paper assumes eps << S_R (Sec. III-B)")
+    step = scenario.robots.max_speed * scenario.dt
+    if step > eps:
+        out.append(f"one step can move max_speed * dt = {step:g} m, more than merge_radius "
+                   f"(eps) {eps:g} m: a robot may jump over its parent's eps disc; lower dt "
+                   "or max_speed (R1, R2)")
+    return out
 
 
 # --------------------------------------------------------------------- validation --
