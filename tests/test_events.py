@@ -181,3 +181,138 @@ def test_a_failed_link_is_not_sensed_by_the_baselines():
     r = rv.run(data)
     step = r.trajectory[1, 1] - r.trajectory[0, 1]
     assert np.allclose(step / np.linalg.norm(step), [-1.0, 0.0])
+
+
+# --------------------------------------------------------------- events as objects --
+from dataclasses import dataclass  # noqa: E402
+
+from rendezvous.scenarios.config import EVENT_KINDS  # noqa: E402
+from rendezvous.sim import Simulation  # noqa: E402
+from rendezvous.sim import events as E  # noqa: E402
+
+
+def test_one_registered_class_per_kind():
+    assert E.KINDS == EVENT_KINDS  # the scenario model lists the same kinds
+    assert [c.kind for c in E.EVENT_TYPES.values()] == list(E.KINDS)
+    assert E.ROBOT_KINDS == ("mobility_fault", "comm_fault", "reconnect")
+    assert "herding_start" not in E.TOPOLOGY_KINDS
+    s = resolve_events([{"t": 1, "kind": "comm_fault", "robot": 2, "label": "c"},
+                        {"t": 2, "kind": "link_failure", "link": [3, 1]},
+                        {"t": 3, "kind": "link_recovery", "link": [1, 3]},
+                        {"t": 4, "kind": "mobility_fault", "robot": 3},
+                        {"t": 5, "kind": "reconnect", "robot_of": "c"},
+                        {"t": 6, "kind": "herding_start"}],
+                       n_robots=4, leaders=[0], herding_groups=[0])
+    assert [type(e) for e in s.events] == [E.CommFault, E.LinkFailure, E.LinkRecovery,
+                                           E.MobilityFault, E.Reconnect, E.HerdingStart]
+    assert s.events[1].link == (1, 3) and s.events[4].robot == 2
+    assert s.events[0].to_dict() == {"index": 0, "t": 1, "step": 2, "kind": "comm_fault",
+                                     "robot": 2, "label": "c"}
+    with pytest.raises(TypeError, match="registered twice"):
+        E.register(type("Again", (E.CommFault,), {}))
+
+
+def test_a_new_kind_is_one_registered_class():
+    # a kind defined outside the package: validation and effect live in the class alone
+    @dataclass(frozen=True)
+    class Freeze(E.RobotEvent):
+        """Test kind: the robot stops sensing (a communication fault without a state)."""
+
+        kind = "freeze_test"
+
+        @classmethod
+        def _check_state(cls, robot, t, where, ctx):
+            if robot in ctx.leader_set:
+                raise ScenarioError(f"{where}: cannot freeze leader {robot}")
+
+        def apply(self, state, k):
+            state.remove_robot(self.robot)
+            state.set_disconnected(self.robot)
+            return True
+
+    E.register(Freeze)
+    try:
+        with pytest.raises(ScenarioError, match=r"events\[0\] \(freeze_test at t = 3\): cannot freeze leader 0"):
+            resolve_events([{"t": 3, "kind": "freeze_test", "robot": 0}], n_robots=4, leaders=[0])
+        sched = resolve_events([{"t": 3, "kind": "freeze_test", "robot": 3}], n_robots=4,
+                               leaders=[0], k_max=3000)
+        st = rv.setup(tiny_scenario())
+        sim = Simulation(st.positions, st.forest, st.make_controller(), dt=0.033,
+                         max_speed=0.1, sensing_range=0.8, merge_radius=0.1, k_max=3000,
+                         events=sched)
+        r = sim.run()
+        assert r.events == [{"index": 0, "t": 3, "step": 4, "kind": "freeze_test", "robot": 3}]
+        assert r.disconnected == [3] and r.regenerations[0]["step"] == 4
+        assert np.array_equal(r.trajectory[4:, 3], np.broadcast_to(r.trajectory[3, 3], (r.steps - 3, 2)))
+    finally:
+        del E.EVENT_TYPES["freeze_test"]
+
+
+def test_keys_a_kind_does_not_read_are_refused():
+    with pytest.raises(ScenarioError, match=r"events\[0\] \(comm_fault at t = 2\): 'omega' is not read by a comm_fault event"):
+        resolve_events([{"t": 2, "kind": "comm_fault", "robot": 1, "omega": [1, 1]}],
+                       n_robots=4, leaders=[0])
+    with pytest.raises(ScenarioError, match="'link' is not read by a herding_start event"):
+        resolve_events([{"t": 2, "kind": "herding_start", "link": [1, 2]}],
+                       n_robots=4, leaders=[0], herding_groups=[0])
+
+
+# ------------------------------------------------------- explicit omega and phase --
+def _mobility(events):
+    return [e for e in events if e["kind"] == "mobility_fault"]
+
+
+def test_a_fault_given_its_drawn_sinusoid_reproduces_the_drawn_run_bit_for_bit():
+    from rendezvous.scenarios import load_scenario
+
+    drawn = rv.run("scenario3", seed=2)
+    faults = _mobility(drawn.events)
+    assert len(faults) == 2
+    data = load_scenario("scenario3").resolved()
+    given = [dict(e) for e in data["events"]]
+    mob = [e for e in given if e["kind"] == "mobility_fault"]
+    for spec, logged in zip(mob, faults):  # robot stays 'random': the same draw picks it
+        spec["omega"], spec["phase"] = logged["omega"], logged["phase"]
+    data["events"] = given
+    again = rv.run(data, seed=2)
+    assert again.to_dict() == drawn.to_dict()
+    assert np.array_equal(again.trajectory, drawn.trajectory)
+    # a different sinusoid for the first fault moves that robot differently, and only
+    # its own values change: the other events' draws are the same
+    mob[0]["omega"] = [0.6, 1.1]
+    other = rv.run(data, seed=2)
+    r = faults[0]["robot"]
+    assert not np.array_equal(other.trajectory[:, r], drawn.trajectory[:, r])
+    assert [e["robot"] for e in other.events] == [e["robot"] for e in drawn.events]
+    assert _mobility(other.events)[1] == faults[1]
+    assert _mobility(other.events)[0]["omega"] == [0.6, 1.1]
+    assert _mobility(other.events)[0]["phase"] == faults[0]["phase"]
+
+
+def test_explicit_sinusoid_only_one_of_the_two_given():
+    ev = {"t": 5, "kind": "mobility_fault", "robot": 2}
+    drawn = rv.run(with_events([ev])).events[0]
+    r = rv.run(with_events([{**ev, "phase": [0.25, 0.5]}])).events[0]
+    assert r["phase"] == [0.25, 0.5] and r["omega"] == drawn["omega"]
+
+
+@pytest.mark.parametrize("extra, needle", [
+    ({"omega": [1.0]}, "omega must be two finite numbers [w0, w1] (rad/s), got [1.0]"),
+    ({"omega": [1.0, 2.0, 3.0]}, "omega must be two finite numbers"),
+    ({"omega": [1.0, float("inf")]}, "omega must be two finite numbers"),
+    ({"phase": [True, 0.0]}, "phase must be two finite numbers [p0, p1] (rad)"),
+    ({"phase": "fast"}, "phase must be two finite numbers [p0, p1] (rad)"),
+])
+def test_bad_sinusoids_have_one_line_messages(extra, needle):
+    ev = {"t": 5, "kind": "mobility_fault", "robot": 2, **extra}
+    assert needle in _err(with_events([ev]))  # through the scenario file
+    with pytest.raises(ScenarioError) as info:  # and through resolve_events directly
+        resolve_events([ev], n_robots=4, leaders=[0])
+    msg = str(info.value)
+    assert msg.startswith("events[0] (mobility_fault at t = 5): ") and needle[:30] in msg
+    assert "\n" not in msg
+
+
+def test_sinusoid_keys_belong_to_mobility_faults():
+    msg = _err(with_events([{"t": 5, "kind": "comm_fault", "robot": 2, "phase": [1, 2]}]))
+    assert "'phase' is only read by mobility_fault, not comm_fault" in msg

@@ -95,6 +95,9 @@ def test_rerunning_a_legacy_config_reproduces_its_result_bit_for_bit(name):
     # the engine's log and the events as objects change no number
     d = LEGACY / name
     r = run(str(d / "config.yaml"))
+    import yaml
+
+    assert r.config == yaml.safe_load((d / "config.yaml").read_text())  # same resolved config
     old = json.loads((d / "metrics.json").read_text())
     new = json.loads(_json(r.to_dict()))
     old.pop("version"), new.pop("version")

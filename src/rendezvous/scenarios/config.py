@@ -35,6 +35,7 @@ from pydantic import (
     TypeAdapter,
     ValidationError,
     field_validator,
+    model_serializer,
     model_validator,
 )
 
@@ -285,7 +286,9 @@ class EventConfig(_Strict):
     ``link_failure`` / ``link_recovery`` (``link: [i, j]``), ``herding_start`` (R14,
     optional ``leaders: [..]``, default every leader with a goal).  Robot events name
     ``robot`` (an id, or ``random``: a seeded pick among non-leaders, resolved when the
-    run is set up) or ``robot_of`` (the ``label`` of an earlier robot event).
+    run is set up) or ``robot_of`` (the ``label`` of an earlier robot event).  A
+    ``mobility_fault`` may give its R16 sinusoid, ``omega: [w0, w1]`` (rad/s) and ``phase:
+    [p0, p1]`` (rad), to reproduce a logged run; otherwise they are drawn from the seed.
     """
 
     t: int = Field(ge=0, description="scheduled step; acts from t + 1 (R15)")
@@ -295,6 +298,29 @@ class EventConfig(_Strict):
     link: tuple[int, int] | None = None
     leaders: list[int] | None = None
     label: str | None = None
+    omega: tuple[float, float] | None = None
+    phase: tuple[float, float] | None = None
+
+    @model_serializer(mode="wrap")
+    def _dump_sinusoid_only_when_given(self, handler):
+        # resolved configs of runs without them stay as they were before these keys
+        d = handler(self)
+        for key in ("omega", "phase"):
+            if d.get(key) is None:
+                d.pop(key, None)
+        return d
+
+    @field_validator("omega", "phase", mode="before")
+    @classmethod
+    def _sinusoid(cls, value, info):
+        from ..sim.events import sinusoid_error
+
+        # the message shows a list itself; the scenario's error adds any other value
+        msg = None if value is None else sinusoid_error(
+            info.field_name, value, show_value=isinstance(value, (list, tuple)))
+        if msg:
+            raise ValueError(msg)
+        return value
 
     @model_validator(mode="after")
     def _fields_of_kind(self):
@@ -317,6 +343,9 @@ class EventConfig(_Strict):
             raise ValueError(f"'leaders' is only read by herding_start, not {self.kind}")
         if self.label is not None and not robot_kind:
             raise ValueError("'label' names the robot of a robot event")
+        for key in ("omega", "phase"):
+            if getattr(self, key) is not None and self.kind != "mobility_fault":
+                raise ValueError(f"'{key}' is only read by mobility_fault, not {self.kind}")
         return self
 
 

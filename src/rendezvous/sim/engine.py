@@ -435,58 +435,17 @@ class Simulation:
         self._event_ptr += 1
         steps = self._event_steps
         self._next_event = int(steps[self._event_ptr]) if self._event_ptr < steps.size else -1
-        batch = self.events.at(k)
         before = (self.root.copy(), self.parent.copy())
-        affected: set[int] = set()
+        state = _EventState(self, k)
         causes = []
-        for ev in batch:
-            kind, r = ev.kind, ev.robot
-            rec = ev.to_dict()
-            if kind == "herding_start":
-                lead0 = self.forest.leaders.tolist()
-                groups = (self.herding.groups if ev.leaders is None
-                          else np.array([lead0.index(x) for x in ev.leaders]))
-                self.herding_on[groups] = True
-                self._herding_live = True
-            elif kind in ("link_failure", "link_recovery"):
-                i, j = ev.link
-                if kind == "link_failure":
-                    self.failed_links.add((i, j))
-                else:
-                    self.failed_links.discard((i, j))
-                self.sensor.failed_links = (
-                    np.array(sorted(self.failed_links), dtype=np.intp).reshape(-1, 2)
-                    if self.failed_links else None
-                )
-                if self.root[i] >= 0 and self.root[i] == self.root[j]:
-                    affected.add(int(self.root[i]))
-            elif kind == "reconnect":
-                if not self.comm_down[r]:  # resolve_events checks the schedule in time order
-                    raise RuntimeError(f"internal error: reconnect of robot {r}, which is connected")
-                self.comm_down[r] = False
-                self.active[r] = True
-                m = self.home_group[r]
-                lead = int(self.leaders_now[m]) if m >= 0 else -1
-                self.root[r] = lead
-                if lead >= 0:
-                    affected.add(lead)
-            else:  # mobility_fault, comm_fault
-                if not self.active[r]:
-                    continue
-                self._deactivate(r, k, affected)
-                if kind == "mobility_fault":
-                    self.mobile[r] = True
-                    self._mobile_idx = np.append(self._mobile_idx, r).astype(np.intp)
-                    self._mobile_t = np.append(self._mobile_t, float(ev.t))
-                    self._mobile_omega = np.vstack([self._mobile_omega, ev.omega])
-                    self._mobile_phase = np.vstack([self._mobile_phase, ev.phase])
-                else:
-                    self.comm_down[r] = True
+        for ev in self.events.at(k):
+            if not ev.apply(state, k):
+                continue
             if ev.changes_topology:
                 causes.append(ev.index)
-            self.log.events.append(rec)
+            self.log.events.append(ev.to_dict())
         if causes:
-            self._regenerate(k, affected, causes, before)
+            self._regenerate(k, state.affected, causes, before)
         self._refresh_masks()
 
     def _deactivate(self, r: int, k: int, affected: set) -> None:
@@ -645,3 +604,67 @@ class Simulation:
         if progress is not None:
             progress(self.k, self.k_max)
         return RunResult.from_log(log, wall_time=wall, config=config, seed=seed)
+
+
+class _EventState:
+    """The narrow view of the engine an event acts through at step ``k``
+    (:class:`rendezvous.sim.events.EventState`); collects the groups whose trees the
+    step's events touched (R12)."""
+
+    __slots__ = ("sim", "k", "affected")
+
+    def __init__(self, sim: Simulation, k: int):
+        self.sim = sim
+        self.k = k
+        self.affected: set[int] = set()
+
+    def is_active(self, robot: int) -> bool:
+        return bool(self.sim.active[robot])
+
+    def is_disconnected(self, robot: int) -> bool:
+        return bool(self.sim.comm_down[robot])
+
+    def remove_robot(self, robot: int) -> None:
+        self.sim._deactivate(robot, self.k, self.affected)
+
+    def set_wandering(self, robot: int, t: int, omega, phase) -> None:
+        sim = self.sim
+        sim.mobile[robot] = True
+        sim._mobile_idx = np.append(sim._mobile_idx, robot).astype(np.intp)
+        sim._mobile_t = np.append(sim._mobile_t, float(t))
+        sim._mobile_omega = np.vstack([sim._mobile_omega, omega])
+        sim._mobile_phase = np.vstack([sim._mobile_phase, phase])
+
+    def set_disconnected(self, robot: int) -> None:
+        self.sim.comm_down[robot] = True
+
+    def readmit_robot(self, robot: int) -> None:
+        sim = self.sim
+        sim.comm_down[robot] = False
+        sim.active[robot] = True
+        m = sim.home_group[robot]
+        lead = int(sim.leaders_now[m]) if m >= 0 else -1
+        sim.root[robot] = lead
+        if lead >= 0:
+            self.affected.add(lead)
+
+    def set_link(self, i: int, j: int, up: bool) -> None:
+        sim = self.sim
+        if up:
+            sim.failed_links.discard((i, j))
+        else:
+            sim.failed_links.add((i, j))
+        sim.sensor.failed_links = (
+            np.array(sorted(sim.failed_links), dtype=np.intp).reshape(-1, 2)
+            if sim.failed_links else None
+        )
+        if sim.root[i] >= 0 and sim.root[i] == sim.root[j]:
+            self.affected.add(int(sim.root[i]))
+
+    def start_herding(self, leaders) -> None:
+        sim = self.sim
+        lead0 = sim.forest.leaders.tolist()
+        groups = (sim.herding.groups if leaders is None
+                  else np.array([lead0.index(x) for x in leaders]))
+        sim.herding_on[groups] = True
+        sim._herding_live = True
