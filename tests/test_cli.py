@@ -69,6 +69,7 @@ def test_show_refuses_what_run_refuses_beyond_the_file(tmp_path):
     from rendezvous.errors import ScenarioError
 
     data = {"robots": {"count": 40000, "deployment": {"kind": "grid", "spacing": 0.5}},
+        "arena": {"x": [0, 100], "y": [0, 100]},
             "leaders": {"ids": [0]}, "controller": {"name": "hierarchical", "safe_range": 0.4},
             "k_max": 20000}
     path = tmp_path / "big.yaml"
@@ -84,7 +85,7 @@ def test_show_refuses_what_run_refuses_beyond_the_file(tmp_path):
     [
         (lambda d: d["robots"].update(sensing_rnage=1), "did you mean 'sensing_range'"),
         (lambda d: d["leaders"].update(ids=[12]), "leader 12 does not exist"),
-        (lambda d: d["robots"]["deployment"].update(positions=[[0, 0], [5, 5]]), "disconnected"),
+        (lambda d: d["robots"]["deployment"].update(positions=[[0, 0], [1.4, 1.4]]), "disconnected"),
         (lambda d: d["robots"]["deployment"].update(positions=[[0, 0], [0, 0]]), "share the position"),
         (lambda d: d.update(leaders={"count": 3, "min_group_size": 2}), "min_group_size"),
     ],
@@ -156,3 +157,117 @@ def test_result_files_are_readable_by_others(tmp_path):
     finally:
         os.umask(old)
     assert stat.S_IMODE(os.stat(tmp_path / "a.txt").st_mode) == 0o644
+
+
+def test_implausible_scenario_warns_on_one_stderr_line(tmp_path):
+    path = tmp_path / "fast.yaml"
+    path.write_text(yaml.safe_dump(tiny_scenario(**{"robots.max_speed": 10.0})))
+    for command in ("run", "show"):
+        p = cli(command, str(path))
+        assert p.returncode == 0, p.stderr
+        lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
+        assert len(lines) == 1 and lines[0].startswith("warning: one step can move")
+
+
+# ------------------------------------------------------- issue 8, items 10 and 15 --
+def _fake(folder, kind):
+    folder.mkdir(parents=True)
+    if kind == "sweep":
+        (folder / "sweep.json").write_text("{}")
+        (folder / "trials").mkdir()
+        (folder / "config.yaml").write_text("sweep: config\n")
+    elif kind == "run":
+        (folder / "run.json").write_text("{}")
+        (folder / "config.yaml").write_text("run: config\n")
+    else:
+        (folder / "comparison.json").write_text("{}")
+    return {p.name: p.read_bytes() for p in folder.iterdir() if p.is_file()}
+
+
+@pytest.mark.parametrize("command, kind", [
+    (["run", "scenario1_n10"], "sweep"),
+    (["run", "scenario1_n10"], "compare"),
+    (["sweep", "scenario1_n10", "--trials", "1", "--no-figures"], "run"),
+    (["compare", "scenario1_n10", "--deployments", "1"], "run"),
+    (["compare", "scenario1_n10", "--deployments", "1"], "sweep"),
+])
+def test_a_folder_of_another_kind_is_refused(tmp_path, command, kind):
+    folder = tmp_path / "out"
+    before = _fake(folder, kind)
+    p = cli(*command, "--out", str(folder))
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    article = {"run": "a run", "sweep": "a sweep", "compare": "a comparison"}[kind]
+    assert f"holds {article}'s output" in p.stderr and "choose another folder" in p.stderr
+    assert {q.name: q.read_bytes() for q in folder.iterdir() if q.is_file()} == before
+
+
+def test_output_kind_is_read_from_the_files():
+    from rendezvous.io import check_output_dir, output_kind
+
+    assert set(output_kind.__globals__["OUTPUT_KINDS"]) == {"run", "sweep", "compare"}
+    with pytest.raises(Exception, match="holds a run's output"):
+        import tempfile
+        from pathlib import Path
+
+        d = Path(tempfile.mkdtemp())
+        (d / "result.npz").write_bytes(b"")
+        assert output_kind(d) == "run"
+        check_output_dir(d, "run")  # the same kind: fine
+        check_output_dir(d, "sweep")
+
+
+def test_run_out_again_and_into_a_foreign_folder(tmp_path):
+    folder = tmp_path / "mine"
+    folder.mkdir()
+    (folder / "notes.txt").write_text("keep me")
+    for _ in range(2):  # a run folder is rewritten by another run
+        p = cli("run", "scenario1_n10", "--out", str(folder))
+        assert p.returncode == 0, p.stderr
+    assert (folder / "notes.txt").read_text() == "keep me"
+    assert RunResult.load(folder).n_robots == 10
+    assert not [q for q in tmp_path.iterdir() if ".partial-" in q.name]
+
+
+def test_staged_output_dir_leaves_nothing_on_failure(tmp_path):
+    from rendezvous.io import staged_output_dir
+
+    target = tmp_path / "res"
+    with pytest.raises(RuntimeError):
+        with staged_output_dir(target) as tmp:
+            (tmp / "run.json").write_text("{}")
+            raise RuntimeError("interrupted")
+    assert list(tmp_path.iterdir()) == []
+    with staged_output_dir(target) as tmp:
+        (tmp / "run.json").write_text("{}")
+        assert not target.exists()  # moved in only at the end
+    assert (target / "run.json").exists() and list(tmp_path.iterdir()) == [target]
+
+
+def test_ctrl_c_during_run_out_leaves_no_folder(tmp_path):
+    import os
+    import signal
+    import time
+
+    data = tiny_scenario(**{"robots.max_speed": 1e-6, "k_max": 2_000_000,
+                            "output.record": "summary"})
+    path = tmp_path / "slow.yaml"
+    path.write_text(yaml.safe_dump(data))
+    out = tmp_path / "res"
+    proc = subprocess.Popen([sys.executable, "-m", "rendezvous", "run", str(path), "--out",
+                             str(out), "--no-progress"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while not [q for q in tmp_path.iterdir() if ".partial-" in q.name]:
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline
+            time.sleep(0.05)
+        time.sleep(0.5)
+        os.kill(proc.pid, signal.SIGINT)
+        _, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode != 0 and "Traceback" not in stderr
+    assert not out.exists()
+    assert [q.name for q in tmp_path.iterdir()] == ["slow.yaml"]

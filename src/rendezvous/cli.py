@@ -10,6 +10,7 @@ import contextlib
 import json
 import sys
 import time
+import warnings
 from pathlib import Path
 from typing import Optional
 
@@ -35,6 +36,17 @@ def user_errors():
     """One line ``error: ...`` and exit status 2 for a user mistake, never a traceback."""
     from rich.markup import escape
 
+    from .errors import ScenarioWarning
+
+    def show_warning(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, ScenarioWarning):
+            err.print(f"[bold yellow]warning:[/] {escape(str(message))}", highlight=False,
+                      soft_wrap=True)
+        else:
+            previous(message, category, filename, lineno, file, line)
+
+    previous = warnings.showwarning
+    warnings.showwarning = show_warning
     try:
         yield
     except RendezvousError as exc:
@@ -45,15 +57,17 @@ def user_errors():
         err.print(f"[bold red]error:[/] {escape(exc.strerror or str(exc))}{escape(where)}",
                   highlight=False, soft_wrap=True)
         raise typer.Exit(2) from None
+    finally:
+        warnings.showwarning = previous
 
 
-def _prepare_out(out_dir: Path | None) -> None:
-    """Create the output folder before a run, so a bad ``--out`` fails at once."""
-    if out_dir is None:
-        return
-    if out_dir.exists() and not out_dir.is_dir():
-        raise RendezvousError(f"--out {out_dir} is a file, not a folder")
-    out_dir.mkdir(parents=True, exist_ok=True)
+def _prepare_out(out_dir: Path | None, kind: str) -> None:
+    """Check (and create) the output folder before the work, so a bad ``--out`` fails at
+    once; a folder holding another kind of output is refused (:mod:`rendezvous.io`)."""
+    if out_dir is not None:
+        from .io import check_output_dir
+
+        check_output_dir(out_dir, kind)
 
 
 class DelayedProgress:
@@ -155,15 +169,19 @@ def run(
     """Run one scenario and print its summary."""
     from .api import run as run_api
 
+    from .io import staged_output_dir
+
     with user_errors():
-        _prepare_out(out_dir)
-        progress = DelayedProgress(f"{scenario}", enabled=not no_progress)
-        try:
-            result = run_api(scenario, seed=seed, progress=progress)
-        finally:
-            progress.close()
-        if out_dir is not None:
-            result.save(out_dir, figures=result.config.get("output", {}).get("figures", True))
+        # the folder is written beside its place and moved in when complete (Ctrl-C safe)
+        staged = staged_output_dir(out_dir, "run") if out_dir is not None else contextlib.nullcontext()
+        with staged as tmp:
+            progress = DelayedProgress(f"{scenario}", enabled=not no_progress)
+            try:
+                result = run_api(scenario, seed=seed, progress=progress)
+                if tmp is not None:
+                    result.save(tmp, figures=result.config.get("output", {}).get("figures", True))
+            finally:
+                progress.close()
         if as_json:
             sys.stdout.write(json.dumps(result.to_dict()) + "\n")
         else:
@@ -188,7 +206,7 @@ def compare(
     from .compare import compare as compare_api
 
     with user_errors():
-        _prepare_out(out_dir)
+        _prepare_out(out_dir, "compare")
         progress = DelayedProgress("compare", enabled=not no_progress)
         try:
             result = compare_api(scenario, algorithms=algorithms, deployments=deployments,
@@ -252,6 +270,7 @@ def sweep(
 
     with user_errors():
         folder = out_dir if out_dir is not None else Path("sweeps") / Path(scenario).stem
+        _prepare_out(folder, "sweep")
         bar = None
         task = None
 
