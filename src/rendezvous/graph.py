@@ -26,6 +26,7 @@ from .errors import require
 
 __all__ = [
     "disk_edges",
+    "drop_links",
     "disk_graph",
     "is_connected",
     "connected_components",
@@ -63,6 +64,43 @@ def disk_edges(positions: np.ndarray, sensing_range: float, obstacles=None) -> n
     # query_pairs gives no order guarantee; sort for reproducible graphs
     order = np.lexsort((pairs[:, 1], pairs[:, 0]))
     return pairs[order]
+
+
+def drop_links(edges: np.ndarray, failed, n: int) -> np.ndarray:
+    """Which edges survive the failed links: a keep mask ``(E,)`` bool.
+
+    The one failed-link mask of the package: the engine's graph ``A(k)`` and the robots'
+    sensors both remove the links taken down by ``link_failure`` events with it.
+
+    Parameters
+    ----------
+    edges : (E, 2) int array
+        Undirected edges (as from :func:`disk_edges`).
+    failed : (L, 2) int array, sequence or set of pairs, or None
+        The failed links, in either orientation.
+    n : int
+        The number of robots (edges are encoded as ``i * n + j``).
+
+    Examples
+    --------
+    >>> e = np.array([[0, 1], [1, 2], [2, 3]])
+    >>> drop_links(e, {(2, 1)}, 4).tolist()
+    [True, False, True]
+    >>> drop_links(e, None, 4).tolist()
+    [True, True, True]
+    """
+    edges = np.asarray(edges)
+    keep = np.ones(len(edges), dtype=bool)
+    if failed is None or not len(failed) or not len(edges):
+        return keep
+    if isinstance(failed, (set, frozenset)):
+        failed = sorted(failed)
+    f = np.asarray(failed, dtype=np.int64).reshape(-1, 2)
+    lo, hi = np.minimum(f[:, 0], f[:, 1]), np.maximum(f[:, 0], f[:, 1])
+    a = edges[:, 0].astype(np.int64)
+    b = edges[:, 1].astype(np.int64)
+    code = np.minimum(a, b) * n + np.maximum(a, b)
+    return ~np.isin(code, lo * n + hi)
 
 
 def _csr_from_edges(n: int, edges: np.ndarray, weights: np.ndarray) -> sp.csr_matrix:

@@ -183,15 +183,13 @@ class Sensor:
         """Who detects whom (``S_R``-disk graph, line of sight with the engine's obstacles,
         R19): ``(observer, target)``, both directions, sorted by observer then target.
         Available under every sensing model."""
-        from .graph import disk_edges
+        from .graph import disk_edges, drop_links
 
         if obstacles is None:
             obstacles = self.obstacles
         e = disk_edges(self._q, self.sensing_range, obstacles)
         if self.failed_links is not None and len(e):
-            n = self._q.shape[0]
-            down = self.failed_links[:, 0] * n + self.failed_links[:, 1]
-            e = e[~np.isin(e[:, 0] * n + e[:, 1], down)]
+            e = e[drop_links(e, self.failed_links, self._q.shape[0])]
         obs = np.concatenate([e[:, 0], e[:, 1]])
         tgt = np.concatenate([e[:, 1], e[:, 0]])
         order = np.lexsort((tgt, obs))

@@ -403,16 +403,14 @@ class Simulation:
 
     def _current_graph(self) -> sp.csr_matrix:
         """``A(k)`` of the active robots at the current positions, failed links removed."""
-        from ..graph import _csr_from_edges, disk_edges
+        from ..graph import _csr_from_edges, disk_edges, drop_links
 
         q = self.q
         n = q.shape[0]
-        e = disk_edges(q, self.sensing_range, getattr(self, "obstacles", None))
+        e = disk_edges(q, self.sensing_range, self.obstacles)
         keep = self.active[e[:, 0]] & self.active[e[:, 1]]
         if self.failed_links:
-            code = e[:, 0].astype(np.int64) * n + e[:, 1]
-            bad = np.array([i * n + j for i, j in self.failed_links], dtype=np.int64)
-            keep &= ~np.isin(code, bad)
+            keep &= drop_links(e, self.failed_links, n)
         e = e[keep]
         w = row_norm(q[e[:, 0]] - q[e[:, 1]]) if len(e) else np.empty(0)
         return _csr_from_edges(n, e, w)
