@@ -26,8 +26,6 @@ Sec. V-D (Scenario 1), Table I, Fig. 3, Eq. (13)-(15); SEMANTICS R4, R5, R25, R2
 
 from __future__ import annotations
 
-import csv
-import io
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -38,16 +36,14 @@ import numpy as np
 from . import __version__
 from .errors import RendezvousError
 from .io import atomic_write_json, atomic_write_text
+from .tables import mean_std, table_i, table_i_reference, write_csv
 
 __all__ = ["compare", "Comparison", "CompareError", "PAPER_TABLE_I", "deployment_seeds",
            "geometry_bounds"]
 
-#: Table I of the paper: ``{algorithm: {N: (D_sum m, k_stop)}}``; ``None`` = not reached.
-PAPER_TABLE_I: dict[str, dict[int, tuple[float, int | None]]] = {
-    "hierarchical": {10: (9.31, 549), 20: (23.11, 292), 30: (39.45, 304)},
-    "circumcenter": {10: (12.76, 592), 20: (30.69, 484), 30: (58.7, 346)},
-    "consensus": {10: (13.99, 615), 20: (32.5, 654), 30: (46.9, None)},
-}
+#: Table I of the paper: ``{algorithm: {N: (D_sum m, k_stop)}}``; ``None`` = not reached
+#: (read from ``rendezvous/data/paper_tables.yaml``, see :func:`rendezvous.tables.table_i`).
+PAPER_TABLE_I: dict[str, dict[int, tuple[float, int | None]]] = table_i()
 
 DEFAULT_ALGORITHMS = ("hierarchical", "consensus", "circumcenter")
 
@@ -137,12 +133,14 @@ class Comparison:
         row), each written atomically."""
         d = Path(directory)
         d.mkdir(parents=True, exist_ok=True)
-        atomic_write_text(d / "table.csv", _csv(self.table))
+        write_csv(d / "table.csv", self.table)
         atomic_write_json(d / "table.json", self.table)
-        atomic_write_text(d / "runs.csv", _csv(self.runs))
+        write_csv(d / "runs.csv", self.runs)
         atomic_write_json(d / "comparison.json", self.to_dict())
         atomic_write_text(d / "table.txt", self.format_table() + "\n")
         if figures and self.examples:
+            from .plotting import save_comparison_figures
+
             save_comparison_figures(self, d)
         return d
 
@@ -189,13 +187,6 @@ def _with_controller(scenario, algorithm: str):
     if algorithm == "hierarchical":
         data["controller"]["safe_range"] = 0.5 * scenario.robots.sensing_range
     return parse_scenario(data, f"{scenario.name} with controller {algorithm!r}")
-
-
-def _stats(values) -> tuple[float | None, float | None]:
-    v = np.asarray([x for x in values if x is not None], dtype=float)
-    if v.size == 0:
-        return None, None
-    return float(v.mean()), (float(v.std(ddof=1)) if v.size > 1 else 0.0)
 
 
 def compare(
@@ -320,10 +311,8 @@ def compare(
 
 
 def _paper_values(scenario, algorithm: str):
-    if not scenario.name.startswith("scenario1_"):
-        return None, None
-    n = scenario.robots.count
-    return PAPER_TABLE_I.get(algorithm, {}).get(n, (None, None))
+    """Table I's ``(D_sum, k_stop)`` when ``scenario`` is a Scenario 1 set-up, else Nones."""
+    return table_i_reference(scenario.resolved(), algorithm)
 
 
 def _aggregate(items, algs, runs, reference, k) -> list[dict[str, Any]]:
@@ -332,9 +321,9 @@ def _aggregate(items, algs, runs, reference, k) -> list[dict[str, Any]]:
         for a in algs:
             rs = [r for r in runs if r["scenario"] == sc.name and r["algorithm"] == a]
             conv = [r for r in rs if r["converged"]]
-            d_mean, d_std = _stats(r["d_sum"] for r in conv)
-            k_mean, k_std = _stats(r["k_stop"] for r in conv)
-            d_all, _ = _stats(r["d_sum"] for r in rs)
+            d_mean, d_std = mean_std(r["d_sum"] for r in conv)
+            k_mean, k_std = mean_std(r["k_stop"] for r in conv)
+            d_all, _ = mean_std(r["d_sum"] for r in rs)
             paper_d, paper_k = _paper_values(sc, a)
             table.append({
                 "scenario": sc.name,
@@ -350,30 +339,23 @@ def _aggregate(items, algs, runs, reference, k) -> list[dict[str, Any]]:
                 "d_sum_mean_all_runs": d_all,
                 "paper_d_sum": paper_d,
                 "paper_k_stop": paper_k,
-                "k_bound_mean": _stats(r["k_bound"] for r in rs)[0],
-                "d_geometry_mean": _stats(r["d_geometry"] for r in rs)[0],
-                "k_stop_over_bound_mean": _stats(r["k_stop_over_bound"] for r in rs)[0],
-                "d_sum_over_geometry_mean": _stats(r["d_sum_over_geometry"] for r in rs)[0],
-                f"k_stop_over_{reference}_mean": _stats(r[f"k_stop_over_{reference}"] for r in rs)[0],
-                f"d_sum_over_{reference}_mean": _stats(r[f"d_sum_over_{reference}"] for r in rs)[0],
+                "k_bound_mean": mean_std(r["k_bound"] for r in rs)[0],
+                "d_geometry_mean": mean_std(r["d_geometry"] for r in rs)[0],
+                "k_stop_over_bound_mean": mean_std(r["k_stop_over_bound"] for r in rs)[0],
+                "d_sum_over_geometry_mean": mean_std(r["d_sum_over_geometry"] for r in rs)[0],
+                f"k_stop_over_{reference}_mean": mean_std(r[f"k_stop_over_{reference}"] for r in rs)[0],
+                f"d_sum_over_{reference}_mean": mean_std(r[f"d_sum_over_{reference}"] for r in rs)[0],
                 "paired_with_reference": sum(r[f"k_stop_over_{reference}"] is not None for r in rs),
             })
     return table
 
 
 # ------------------------------------------------------------------ reporting --
-def _csv(rows: list[dict[str, Any]]) -> str:
-    buf = io.StringIO()
-    if rows:
-        w = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: ("" if v is None else v) for k, v in r.items()})
-    return buf.getvalue()
-
-
 def _ms(mean, std, fmt):
-    return "-" if mean is None else f"{mean:{fmt}} ± {std:{fmt}}"
+    """``mean ± std``; ``mean ± -`` when the STD is undefined (one run, see mean_std)."""
+    if mean is None:
+        return "-"
+    return f"{mean:{fmt}} ± " + ("-" if std is None else f"{std:{fmt}}")
 
 
 def format_table(c: Comparison) -> str:
@@ -430,38 +412,3 @@ def format_table(c: Comparison) -> str:
         f"ratios: per-deployment means, over deployments where both converged"
     )
     return "\n".join(out)
-
-
-def save_comparison_figures(c: Comparison, directory) -> list[Path]:
-    """Fig. 3 style: final trajectories per algorithm (columns) and scenario (rows) of the
-    first deployment, and ``L(k)`` of every algorithm per scenario."""
-    from .plotting import _plt, plot_trajectories, save_figure
-
-    plt = _plt()
-    d = Path(directory)
-    rows, cols = len(c.scenarios), len(c.algorithms)
-    fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 3.6 * rows), squeeze=False)
-    for i, s in enumerate(c.scenarios):
-        for j, a in enumerate(c.algorithms):
-            res = c.examples[(s, a)]
-            status = f"k_stop = {res.k_stop}" if res.converged else f"not converged ({res.steps})"
-            plot_trajectories(res, ax=axes[i][j], show_trees=(a == "hierarchical"),
-                              title=f"{a}, N = {res.n_robots}: {status}")
-    fig.tight_layout()
-    save_figure(fig, d / "trajectories.png")
-    plt.close(fig)
-    fig, axes = plt.subplots(1, rows, figsize=(4.2 * rows, 3.4), squeeze=False)
-    for i, s in enumerate(c.scenarios):
-        ax = axes[0][i]
-        for a in c.algorithms:
-            res = c.examples[(s, a)]
-            ax.plot(np.arange(res.steps + 1), res.lyapunov, label=a)
-        ax.set_title(f"N = {c.n_robots[i]} (deployment 0)")
-        ax.set_xlabel("iteration k")
-        ax.set_ylabel("L (m), Eq. 13")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-    fig.tight_layout()
-    save_figure(fig, d / "convergence.png")
-    plt.close(fig)
-    return [d / "trajectories.png", d / "convergence.png"]

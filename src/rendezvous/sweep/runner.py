@@ -1,0 +1,135 @@
+"""Running (or resuming) a sweep: spec, folder, pending trials, backend, tables, figures."""
+
+from __future__ import annotations
+
+import time
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from .backends import check_backend, run_tasks
+from .grid import make_spec
+from .report import write_figures, write_tables
+from .store import load_trials, pending_tasks, prepare_folder
+
+__all__ = ["SweepResult", "SweepInterrupted", "SweepWarning", "run_sweep"]
+
+
+class SweepWarning(UserWarning):
+    """Something a sweep did on its own, such as running a trial again."""
+
+
+class SweepInterrupted(KeyboardInterrupt):
+    """Ctrl-C during a sweep: the finished trials are in ``directory``; run the same
+    sweep again to resume.  Attributes: ``directory``, ``done``, ``total``."""
+
+    def __init__(self, directory: Path, done: int, total: int):
+        super().__init__(f"sweep interrupted: {done} of {total} trials done in {directory}")
+        self.directory, self.done, self.total = Path(directory), done, total
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """What a finished sweep wrote: the folder, the rows and the aggregate."""
+
+    directory: Path
+    rows: list[dict]
+    aggregate: list[dict]
+    ran: int
+    skipped: int
+    wall_time: float
+
+    @property
+    def failed(self) -> int:
+        """Trials whose set-up failed (``status: "error"``), over the whole folder."""
+        return sum(r["status"] == "error" for r in self.rows)
+
+
+def _warn(message: str) -> None:
+    warnings.warn(message, SweepWarning, stacklevel=3)
+
+
+def run_sweep(
+    scenario,
+    trials: int,
+    out,
+    *,
+    sets: Sequence[str] = (),
+    grid: dict | None = None,
+    seed: int | None = None,
+    jobs: int = 1,
+    backend: str = "local",
+    address: str | None = None,
+    progress: Callable[..., None] | None = None,
+    figures: bool = True,
+    notify: Callable[[str], None] | None = None,
+) -> SweepResult:
+    """Run (or resume) a sweep into the folder ``out``.
+
+    Parameters
+    ----------
+    scenario : str, path, mapping or Scenario
+    trials : int
+        Trials per grid point.
+    out : path
+        The sweep folder (created; resumed when it holds the same sweep).
+    sets : sequence of str
+        ``key=v1,v2,...`` overrides forming the grid (see :func:`parse_set`).
+    grid : dict, optional
+        A grid ``{dotted key: [values]}`` given directly (joined with ``sets``).
+    seed : int, optional
+        Base seed (default: the scenario's).
+    jobs : int
+        Parallel workers (local processes; Ray CPUs or Dask workers of a local cluster).
+    backend : {"local", "ray", "dask"}
+    address : str, optional
+        Ray or Dask cluster to connect to instead of starting a local one.
+    progress : callable, optional
+        ``progress(done, total)`` after every finished trial (the sweep's main loop).
+    figures : bool
+        Write ``convergence.png`` and ``deployment.png``.
+    notify : callable, optional
+        ``notify(line)`` for what the sweep does on its own (a corrupt trial file run
+        again); default a :class:`SweepWarning`.
+
+    Returns
+    -------
+    SweepResult
+
+    Raises
+    ------
+    SweepInterrupted
+        On Ctrl-C; the finished trials are kept and the same call resumes.
+    """
+    t0 = time.perf_counter()
+    check_backend(backend, jobs)
+    spec = make_spec(scenario, trials, sets=sets, grid=grid, seed=seed)
+    out = Path(out)
+    prepare_folder(out, spec)
+    tasks, skipped = pending_tasks(out, spec, notify or _warn)
+    total = len(spec.points) * spec.trials
+    done = [skipped]
+    if progress is not None:
+        progress(done[0], total)
+
+    def on_done(name: str, record: dict) -> None:
+        from ..io import atomic_write_json
+
+        atomic_write_json(out / "trials" / name, record)
+        done[0] += 1
+        if progress is not None:
+            progress(done[0], total)
+
+    if tasks:
+        try:
+            run_tasks(backend, tasks, jobs, on_done, address)
+        except KeyboardInterrupt:
+            raise SweepInterrupted(out, done[0], total).with_traceback(None) from None
+    records = load_trials(out, spec)
+    rows, agg = write_tables(out, spec, records)
+    if figures:
+        write_figures(out, spec, records)
+    return SweepResult(out, rows, agg, ran=len(tasks), skipped=skipped,
+                       wall_time=time.perf_counter() - t0)
+

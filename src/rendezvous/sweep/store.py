@@ -1,0 +1,131 @@
+"""The trial store: a sweep folder, its trial files, and resuming.
+
+``OUT/sweep.json`` holds the resolved base config, the grid, the base seed, the trial
+seeds and the package version; ``OUT/config.yaml`` the base config.  Every finished trial
+is written atomically to ``OUT/trials/<point label>__t<trial>.json``.  Started again on
+the same folder, a sweep skips the trials whose file holds that trial's record, so an
+interrupted sweep resumes where it stopped and loses nothing; a file that cannot be read
+(cut short by a full disk, edited by hand) is run again, and the sweep says so.  A folder
+that holds a different sweep is refused.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from pathlib import Path
+
+import yaml
+
+from ..errors import ScenarioError
+from ..io import atomic_write_json, atomic_write_text
+from .grid import SweepSpec, point_label
+
+__all__ = ["trial_path", "check_folder", "prepare_folder", "read_trial", "pending_tasks",
+           "load_trials"]
+
+
+def trial_path(out: Path, label: str, trial: int) -> Path:
+    """``OUT/trials/<label>__t<trial:05d>.json``."""
+    return Path(out) / "trials" / f"{label}__t{trial:05d}.json"
+
+
+def check_folder(out: Path, spec: SweepSpec) -> None:
+    """Refuse a folder that holds another sweep (or stray trial files without a sweep)."""
+    meta = out / "sweep.json"
+    if not meta.exists():
+        if (out / "trials").exists() and any((out / "trials").glob("*.json")):
+            raise ScenarioError(f"{out} holds trial files but no sweep.json: use a new --out")
+        return
+    try:
+        old = json.loads(meta.read_text())
+    except (OSError, ValueError) as exc:
+        raise ScenarioError(f"{meta} is unreadable ({exc}): use a new --out") from None
+    mine = spec.identity()
+    theirs = {k: old.get(k) for k in ("config", "grid", "base_seed", "version")}
+    if json.loads(json.dumps(mine)) != theirs:
+        diff = [k for k in mine if json.loads(json.dumps(mine[k])) != theirs.get(k)]
+        verb = "differs" if len(diff) == 1 else "differ"
+        raise ScenarioError(
+            f"{out} holds a different sweep (its {', '.join(diff)} {verb}): resume it with "
+            "the same scenario, --set and --seed, or use a new --out"
+        )
+
+
+def prepare_folder(out: Path, spec: SweepSpec) -> None:
+    """Check, create and describe the folder: ``sweep.json``, ``config.yaml``, ``trials/``."""
+    check_folder(out, spec)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "trials").mkdir(exist_ok=True)
+    for stale in (out / "trials").glob(".*.tmp"):  # left by a kill during a write
+        stale.unlink()
+    atomic_write_json(out / "sweep.json", spec.to_dict())
+    atomic_write_text(out / "config.yaml", yaml.safe_dump(spec.config, sort_keys=False))
+
+
+def read_trial(path: Path, point: dict, seed: int) -> tuple[dict | None, str | None]:
+    """``(record, None)`` when ``path`` holds the record of that trial, else
+    ``(None, why)`` (``why`` is ``None`` when the file does not exist)."""
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        return None, None
+    except OSError as exc:
+        return None, exc.strerror or str(exc)
+    try:
+        rec = json.loads(text)
+    except ValueError:
+        return None, "not valid JSON"
+    if not isinstance(rec, dict) or rec.get("status") not in ("ok", "error"):
+        return None, "not a trial record"
+    if rec.get("seed") != seed or json.dumps(rec.get("overrides"), sort_keys=True) != \
+            json.dumps(point, sort_keys=True):
+        return None, "the record of another trial"
+    if rec["status"] == "ok" and not isinstance(rec.get("lyapunov"), list):
+        return None, "an incomplete record"
+    return rec, None
+
+
+def pending_tasks(out: Path, spec: SweepSpec, notify: Callable[[str], None],
+                  deployment_of=(0, 0)) -> tuple[list, int]:
+    """The tasks still to run and the number of trials already done.
+
+    A trial file that cannot be read is run again: ``notify`` gets one line naming it.
+    The task of trial ``deployment_of = (point, trial)`` keeps its deployment for the
+    figure.
+    """
+    tasks, skipped = [], 0
+    for pi, point in enumerate(spec.points):
+        label = point_label(pi, point)
+        for t, s in enumerate(spec.seeds):
+            path = trial_path(out, label, t)
+            rec, why = read_trial(path, point, s)
+            if rec is not None:
+                skipped += 1
+                continue
+            if why is not None:
+                notify(f"{path} is unreadable ({why}): running trial {t} of point {pi} again")
+            tasks.append((path.name, spec.config, point, s, (pi, t) == tuple(deployment_of)))
+    return tasks, skipped
+
+
+def load_trials(out, spec: SweepSpec | None = None) -> list[dict]:
+    """Every readable trial record of a sweep folder, in (grid point, trial) order, with
+    its ``point`` index, ``label`` and ``trial`` index added."""
+    out = Path(out)
+    if spec is None:
+        from .grid import trial_seeds
+
+        spec_d = json.loads((out / "sweep.json").read_text())
+        points = [(p["label"], p["overrides"]) for p in spec_d["points"]]
+        seeds = spec_d.get("seeds") or trial_seeds(spec_d["base_seed"], spec_d["trials"])
+    else:
+        points = [(point_label(i, p), p) for i, p in enumerate(spec.points)]
+        seeds = spec.seeds
+    rows = []
+    for pi, (label, point) in enumerate(points):
+        for t, s in enumerate(seeds):
+            rec, _ = read_trial(trial_path(out, label, t), point, s)
+            if rec is not None:
+                rows.append({"point": pi, "label": label, "trial": t, **rec})
+    return rows
