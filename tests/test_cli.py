@@ -126,6 +126,36 @@ def test_delayed_progress_bar_appears_only_after_the_delay():
     assert off.bar is None
 
 
+def test_progress_renders_each_named_phase_after_its_delay():
+    import time
+
+    from rendezvous.cli import DelayedProgress
+
+    p = DelayedProgress("run", delay=0.2)
+    p(0, 3, phase="leaders")
+    p(3, 3, phase="leaders")  # a quick phase: never shown
+    p(0, 100)  # the main loop (simulate)
+    time.sleep(0.3)
+    p(50, 100)
+    p(100, 100)
+    # a phase that reports only its start and its end is shown by the timer meanwhile
+    p(0, 1, phase="connectivity")
+    time.sleep(0.5)
+    assert p.shown == ["simulate", "connectivity"]
+    assert p.bar.tasks[-1].description == "run: connectivity"
+    p(1, 1, phase="connectivity")
+    p(0, 4, phase="figures")
+    p(4, 4, phase="figures")
+    time.sleep(0.3)  # finished before its delay: the timer does not show it
+    p.close()
+    assert p.shown == ["simulate", "connectivity"]
+    # every progress callable takes the phase keyword, the default phase is the main one
+    q = DelayedProgress("compare", delay=0.0, main="runs")
+    q(1, 5)
+    assert q.shown == ["runs"] and q.bar.tasks[0].fields["unit"] == "run "
+    q.close()
+
+
 def test_error_text_is_printed_verbatim_not_as_markup(tmp_path):
     bad = tmp_path / "arena.yaml"
     data = tiny_scenario()

@@ -71,34 +71,90 @@ def _prepare_out(out_dir: Path | None, kind: str) -> None:
 
 
 class DelayedProgress:
-    """A progress bar that appears only once a run has taken longer than ``delay`` s."""
+    """Progress bars, one per named phase, each shown once its phase has lasted ``delay`` s.
 
-    def __init__(self, label: str, delay: float = 1.0, enabled: bool = True):
-        self.label, self.delay, self.enabled = label, delay, enabled
+    Follows the project's progress contract: ``progress(done, total)`` for the main loop
+    (the phase ``"simulate"``) and ``progress(done, total, phase="leaders")`` (or
+    ``"connectivity"``, ``"figures"``, ``"trials"``) for a named long phase.  A phase
+    starts with its first call and ends when another phase starts; its bar appears after
+    ``delay`` seconds even when the phase reports nothing in between (a timer shows it),
+    with the elapsed and the estimated remaining time.
+    """
+
+    UNITS = {"simulate": "step ", "trials": "trial ", "runs": "run ", "figures": "figure ",
+             "leaders": "", "connectivity": ""}
+
+    def __init__(self, label: str, delay: float = 1.0, enabled: bool = True,
+                 main: str = "simulate"):
+        import threading
+
+        self.label, self.delay, self.enabled, self.main = label, delay, enabled, main
         self.t0 = time.perf_counter()
         self.bar = None
         self.task = None
+        self.phase: str | None = None
+        self.shown: list[str] = []  # phases whose bar appeared, in order (for tests)
+        self._since = self.t0
+        self._state = (0, 1)
+        self._timer = None
+        self._lock = threading.RLock()
 
-    def __call__(self, k: int, total: int) -> None:
+    def __call__(self, done: int, total: int, phase: str | None = None) -> None:
         if not self.enabled:
             return
+        phase = phase or self.main
+        with self._lock:
+            if phase != self.phase:
+                self._end_phase()
+                self.phase, self._since = phase, time.perf_counter()
+                if self.delay > 0:
+                    import threading
+
+                    self._timer = threading.Timer(self.delay, self._show_late, args=(phase,))
+                    self._timer.daemon = True
+                    self._timer.start()
+            self._state = (done, total)
+            if self.task is None and time.perf_counter() - self._since >= self.delay:
+                self._show()
+            if self.task is not None:
+                self.bar.update(self.task, completed=done, total=max(total, 1))
+
+    def _show_late(self, phase: str) -> None:
+        with self._lock:
+            done, total = self._state
+            if self.phase == phase and self.task is None and done < total:
+                self._show()
+
+    def _show(self) -> None:
         if self.bar is None:
-            if time.perf_counter() - self.t0 < self.delay:
-                return
-            from rich.progress import BarColumn, Progress, TimeElapsedColumn, TextColumn
+            from rich.progress import (BarColumn, Progress, TextColumn, TimeElapsedColumn,
+                                       TimeRemainingColumn)
 
             self.bar = Progress(
                 TextColumn("{task.description}"), BarColumn(),
-                TextColumn("step {task.completed}/{task.total}"), TimeElapsedColumn(),
-                console=err, transient=True,
+                TextColumn("{task.fields[unit]}{task.completed}/{task.total}"),
+                TimeElapsedColumn(), TimeRemainingColumn(), console=err, transient=True,
             )
             self.bar.start()
-            self.task = self.bar.add_task(self.label, total=total)
-        self.bar.update(self.task, completed=k)
+        done, total = self._state
+        self.task = self.bar.add_task(f"{self.label}: {self.phase}", total=max(total, 1),
+                                      completed=done, unit=self.UNITS.get(self.phase, ""))
+        self.shown.append(self.phase)
+
+    def _end_phase(self) -> None:
+        if self._timer is not None:
+            self._timer.cancel()
+            self._timer = None
+        if self.task is not None:
+            self.bar.remove_task(self.task)
+            self.task = None
 
     def close(self) -> None:
-        if self.bar is not None:
-            self.bar.stop()
+        with self._lock:
+            self._end_phase()
+            self.phase = None
+            if self.bar is not None:
+                self.bar.stop()
 
 
 def _version(value: bool):
