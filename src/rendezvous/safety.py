@@ -1,0 +1,449 @@
+"""Collision avoidance: single-integrator barrier certificates with the arena boundary.
+
+Issue 9 item 3.  The commanded velocities ``u_nom`` of the controlled points ``x`` are
+replaced each step by the closest velocities (least squares) that satisfy, as the
+Robotarium's ``create_si_barrier_certificate_with_boundary`` (rps 2.1.0) does:
+
+* for every pair ``i < j``, with ``d = x_i - x_j`` and ``h_ij = ||d||^2 - r_s^2``,
+  ``-2 d^T (u_i - u_j) <= gain * h_ij^3`` (the pair stays at least ``r_s`` apart);
+* for every robot and wall, ``u_y <= 0.4 gain (y_max - r_s/2 - y)^3`` and the same for
+  ``-y``, ``+x``, ``-x`` (the points stay ``r_s/2`` inside the boundary);
+* the magnitude limit as the regular octagon inscribed in the circle of radius
+  ``magnitude_limit``: ``a_k^T u_i <= magnitude_limit cos(pi/8)`` for the 8 unit normals
+  ``a_k`` at angles ``k pi/4``.
+
+One QP per step, ``min ||u - u_nom||^2`` over these constraints.  Differences from the
+testbed's implementation, none of which changes the optimum:
+
+* the axis-aligned octagon faces and the walls are per-variable bounds and the diagonal
+  faces two-sided rows, so the solver sees ``P + 2N`` rows instead of ``P + 12N``;
+* a pair whose constraint is implied by the magnitude limit is left out (exact pruning,
+  see :func:`pair_cutoff`); the testbed keeps all ``N (N-1) / 2`` pairs;
+* a nominal command that already satisfies every constraint is returned unchanged (it is
+  its own projection);
+* the QP is solved to the solver's full accuracy (the testbed runs CVXOPT with
+  ``reltol = feastol = 1e-2``, ``maxiters = 50``);
+* a single robot still gets its wall and magnitude constraints (the testbed returns the
+  command of a lone robot unfiltered).
+
+As on the testbed, an infeasible QP gives zero velocities (and is counted).
+
+Discrete time: with the single integrator, ``h(k+1) >= h(k) (1 - dt gain h(k)^2)`` for a
+binding pair, so ``h`` stays positive while ``dt gain h^2 < 1``; for the defaults
+(``dt = 0.033``, ``gain = 100``) that is ``h < 0.55``, and farther pairs cannot close the
+gap in one step at ``magnitude_limit``.  The same holds for the walls with ``0.4 gain``.
+
+References
+----------
+Issue 9 item 3; ``ROBOTARIUM.md`` (collision distance 0.135 m between centres 0.025 m
+ahead of the axle; arena ``[-1.6, 1.6] x [-1, 1]``); rps 2.1.0
+``rps/utilities/barrier_certificates.py``; A. D. Ames et al., "Control barrier
+functions: theory and applications", ECC 2019; L. Wang, A. D. Ames, M. Egerstedt,
+"Safety barrier certificates for collisions-free multirobot systems", IEEE T-RO 33(3),
+2017.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .errors import MissingExtraError, ScenarioError, did_you_mean, require
+
+__all__ = [
+    "BarrierCertificate",
+    "ARENA",
+    "collision_safe_radius",
+    "pair_cutoff",
+    "barrier_constraints",
+    "SOLVERS",
+]
+
+#: The testbed's arena ``(x_min, x_max, y_min, y_max)`` in metres (``ROBOTARIUM.md``).
+ARENA = (-1.6, 1.6, -1.0, 1.0)
+
+#: QP back ends: ``daqp`` is called directly (the default and a core dependency, chosen by
+#: ``benchmarks/bench_barrier.py``); the others through ``qpsolvers`` (extra ``qp``).
+SOLVERS = ("daqp", "quadprog", "osqp", "clarabel", "proxqp", "piqp", "cvxopt")
+
+_COS8 = math.cos(math.pi / 8)
+_S2 = 1.0 / math.sqrt(2.0)
+_DENSE_PAIRS_MAX_N = 256  # above this the candidate pairs come from a k-d tree
+
+
+def collision_safe_radius(projection_distance: float = 0.05, collision_offset: float = 0.025,
+                          collision_distance: float = 0.135) -> float:
+    """Smallest look-ahead separation that rules out a testbed collision, any headings.
+
+    The testbed's collision centres sit ``collision_offset`` ahead of the axle, that is
+    ``projection_distance - collision_offset`` behind the look-ahead point along the
+    heading.  Two centres are therefore at least ``||p_i - p_j|| - 2 (l - c)`` apart, and
+    no collision (``<= 0.135 m``) can occur while ``||p_i - p_j|| > 0.135 + 2 (l - c)``:
+    0.185 m with the testbed's numbers (``ROBOTARIUM.md``).
+
+    Examples
+    --------
+    >>> round(collision_safe_radius(), 12)
+    0.185
+    """
+    return collision_distance + 2.0 * abs(projection_distance - collision_offset)
+
+
+def pair_cutoff(safety_radius: float, gain: float, magnitude_limit: float | None) -> float:
+    """Distance beyond which a pair constraint is implied by the magnitude limit.
+
+    Every feasible ``u_i`` lies in the octagon inscribed in the circle of radius
+    ``m = magnitude_limit``, so ``|-2 d^T (u_i - u_j)| <= 4 m ||d||``.  When
+    ``gain h^3 >= 4 m ||d||`` the pair's constraint holds for every command that meets the
+    magnitude constraints: dropping it leaves the feasible set, and so the optimum,
+    unchanged.  ``f(s) = gain (s^2 - r^2)^3 - 4 m s`` has one root ``s*`` above ``r`` and
+    ``f' > 0`` from there on (``f'(s*) = 4 m (6 s*^2 / h - 1) > 0`` and ``f'`` increases),
+    so every pair farther than ``s*`` can go.  ``inf`` without a magnitude limit.
+
+    Returns
+    -------
+    float
+        ``s*`` enlarged by a relative ``1e-9`` against rounding.
+
+    Examples
+    --------
+    >>> round(pair_cutoff(0.2, 100.0, 0.2), 6)
+    0.438057
+    """
+    if magnitude_limit is None:
+        return math.inf
+    r, m = float(safety_radius), float(magnitude_limit)
+
+    def f(s: float) -> float:
+        return gain * (s * s - r * r) ** 3 - 4.0 * m * s
+
+    lo, hi = r, max(2.0 * r, 1.0)
+    while f(hi) < 0:
+        hi *= 2.0
+    for _ in range(200):  # bisection to machine precision
+        mid = 0.5 * (lo + hi)
+        if mid in (lo, hi):
+            break
+        if f(mid) < 0:
+            lo = mid
+        else:
+            hi = mid
+    return hi * (1.0 + 1e-9)
+
+
+def barrier_constraints(x: np.ndarray, *, safety_radius: float, gain: float,
+                        boundary=ARENA, magnitude_limit: float | None = 0.2,
+                        boundary_gain_factor: float = 0.4):
+    """The testbed's full constraint set ``G u <= h`` (all pairs, 4 walls, 8 octagon faces).
+
+    The reference form for tests and other solvers: rows in the testbed's order (pairs
+    ``i < j`` in ``np.triu_indices`` order, then 4 wall rows per robot ``+y, -y, +x, -x``,
+    then 8 octagon rows per robot); variables ``u.ravel()`` (``[u0x, u0y, u1x, ...]``).
+    Built without a Python loop over pairs.
+
+    Parameters
+    ----------
+    x : ndarray, shape (N, 2)
+        Controlled points.
+    safety_radius, gain : float
+        ``r_s`` and the barrier gain.
+    boundary : (x_min, x_max, y_min, y_max) or None
+    magnitude_limit : float or None
+    boundary_gain_factor : float
+        The testbed's 0.4 in front of the wall gain.
+
+    Returns
+    -------
+    G : ndarray, shape (M, 2N)
+    h : ndarray, shape (M,)
+    """
+    x = np.asarray(x, dtype=float)
+    n = x.shape[0]
+    i, j = np.triu_indices(n, 1)
+    d = x[i] - x[j]
+    hij = np.einsum("ij,ij->i", d, d) - safety_radius**2
+    p = i.size
+    rows = [np.zeros((p, 2 * n))]
+    k = np.arange(p)
+    for c in (0, 1):
+        rows[0][k, 2 * i + c] = -2.0 * d[:, c]
+        rows[0][k, 2 * j + c] = 2.0 * d[:, c]
+    rhs = [gain * hij**3]
+    eye = np.arange(n)
+    if boundary is not None:
+        x0, x1, y0, y1 = boundary
+        half = safety_radius / 2.0
+        wg = boundary_gain_factor * gain
+        walls = np.zeros((4 * n, 2 * n))
+        normals = [(1, 1.0), (1, -1.0), (0, 1.0), (0, -1.0)]
+        for w, (c, s) in enumerate(normals):
+            walls[4 * eye + w, 2 * eye + c] = s
+        room = np.column_stack([y1 - half - x[:, 1], x[:, 1] - y0 - half,
+                                x1 - half - x[:, 0], x[:, 0] - x0 - half])
+        rows.append(walls)
+        rhs.append((wg * room**3).ravel())
+    if magnitude_limit is not None:
+        dirs = np.array([[1, 0], [_S2, _S2], [0, 1], [-_S2, _S2],
+                         [-1, 0], [-_S2, -_S2], [0, -1], [_S2, -_S2]])
+        octa = np.zeros((8 * n, 2 * n))
+        for w in range(8):
+            octa[8 * eye + w, 2 * eye] = dirs[w, 0]
+            octa[8 * eye + w, 2 * eye + 1] = dirs[w, 1]
+        rows.append(octa)
+        rhs.append(np.full(8 * n, magnitude_limit * _COS8))
+    return np.vstack(rows), np.concatenate(rhs)
+
+
+class BarrierCertificate:
+    """Minimal change of the commanded velocities that keeps robots apart and inside.
+
+    Parameters
+    ----------
+    safety_radius : float
+        ``r_s``, the least distance between controlled points (m).  The default 0.2 m
+        is :func:`collision_safe_radius` (0.185 m: no testbed collision whatever the
+        headings, for look-ahead points at 0.05 m) plus 0.015 m for the unicycle's
+        tracking error and saturation.  The testbed's own default is 0.15 m.
+    gain : float
+        Barrier gain (the testbed's 100).
+    boundary : (x_min, x_max, y_min, y_max) or None
+        Walls (default the arena, ``ROBOTARIUM.md``); the points keep ``r_s/2`` from them.
+        ``None`` for no walls.
+    magnitude_limit : float or None
+        Radius of the circle the octagonal speed limit is inscribed in (the testbed's
+        0.2 m/s); ``None`` for no limit (then no pair is pruned).
+    boundary_gain_factor : float
+        Factor on ``gain`` for the walls (the testbed's 0.4).
+    solver : str
+        QP back end, one of :data:`SOLVERS`; ``daqp`` (default) is called directly, the
+        others through ``qpsolvers``.
+    prune : bool
+        Leave out pairs beyond :func:`pair_cutoff` (exact; default ``True``).
+
+    Attributes
+    ----------
+    infeasible_steps : int
+        Calls whose QP had no solution (zero velocities were returned, as on the testbed).
+    solved_steps : int
+        Calls that needed the QP (the nominal command was not already safe).
+    last_active : ndarray of bool, shape (N,)
+        Robots whose command the last call changed.
+
+    References
+    ----------
+    Issue 9 item 3; rps 2.1.0 ``create_si_barrier_certificate_with_boundary``.
+
+    Examples
+    --------
+    Two robots 0.3 m apart driving at each other at 0.1 m/s are slowed symmetrically
+    to ``0.6 (u_0 - u_1) = 100 (0.3^2 - 0.2^2)^3``, i.e. ``1 / 96`` m/s each:
+
+    >>> bc = BarrierCertificate(safety_radius=0.2, boundary=None)
+    >>> x = np.array([[-0.15, 0.0], [0.15, 0.0]])
+    >>> u = bc.filter(x, np.array([[0.1, 0.0], [-0.1, 0.0]]))
+    >>> np.round(u, 6) + 0.0
+    array([[ 0.010417,  0.      ],
+           [-0.010417,  0.      ]])
+    """
+
+    def __init__(self, safety_radius: float = 0.2, gain: float = 100.0, boundary=ARENA,
+                 magnitude_limit: float | None = 0.2, *, boundary_gain_factor: float = 0.4,
+                 solver: str = "daqp", prune: bool = True) -> None:
+        for label, value in (("safety_radius", safety_radius), ("gain", gain),
+                             ("boundary_gain_factor", boundary_gain_factor)):
+            _positive(label, value)
+        if magnitude_limit is not None:
+            _positive("magnitude_limit", magnitude_limit)
+        if solver not in SOLVERS:
+            raise ScenarioError(f"unknown QP solver {solver!r}" + did_you_mean(solver, SOLVERS))
+        self.safety_radius = float(safety_radius)
+        self.gain = float(gain)
+        self.magnitude_limit = None if magnitude_limit is None else float(magnitude_limit)
+        self.boundary_gain_factor = float(boundary_gain_factor)
+        if boundary is not None:
+            b = np.asarray(boundary, dtype=float)
+            if b.shape != (4,) or not np.all(np.isfinite(b)):
+                raise ScenarioError("safety boundary must be 4 numbers (x_min, x_max, y_min, y_max)")
+            if b[1] - b[0] <= self.safety_radius or b[3] - b[2] <= self.safety_radius:
+                raise ScenarioError("safety boundary is smaller than the safety radius")
+            boundary = tuple(float(v) for v in b)
+        self.boundary = boundary
+        self.solver = solver
+        self.prune = bool(prune)
+        self.cutoff = pair_cutoff(self.safety_radius, self.gain, self.magnitude_limit) \
+            if self.prune else math.inf
+        self._solve = _daqp_solve if solver == "daqp" else _qpsolvers_solve(solver)
+        self._triu: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self.infeasible_steps = 0
+        self.solved_steps = 0
+        self.last_active = np.zeros(0, dtype=bool)
+
+    # -------------------------------------------------------------------------------
+    def pairs(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Candidate pairs ``(i, j)``, ``i < j``, closer than :attr:`cutoff` (all if no pruning)."""
+        n = x.shape[0]
+        if n > _DENSE_PAIRS_MAX_N and math.isfinite(self.cutoff):
+            from scipy.spatial import cKDTree
+
+            ij = cKDTree(x).query_pairs(self.cutoff, output_type="ndarray")
+            if ij.size == 0:
+                return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+            ij = ij[np.lexsort((ij[:, 1], ij[:, 0]))]  # a fixed order: reproducible solves
+            return ij[:, 0].astype(np.intp), ij[:, 1].astype(np.intp)
+        tri = self._triu.get(n)
+        if tri is None:
+            tri = self._triu[n] = np.triu_indices(n, 1)
+        i, j = tri
+        if not math.isfinite(self.cutoff):
+            return i, j
+        d = x[i] - x[j]
+        keep = np.einsum("ij,ij->i", d, d) < self.cutoff * self.cutoff
+        return i[keep], j[keep]
+
+    def constraints(self, x: np.ndarray):
+        """The reduced QP: bounds ``lo <= z <= hi`` and rows ``bl <= A z <= bu``.
+
+        ``z = u.ravel()``.  Returns ``(lo, hi, A, bl, bu)`` with ``A`` dense, rows: the
+        kept pairs, then the two diagonal octagon directions of each robot.
+        """
+        n = x.shape[0]
+        nv = 2 * n
+        inf = math.inf
+        lo = np.full(nv, -inf)
+        hi = np.full(nv, inf)
+        if self.magnitude_limit is not None:
+            mc = self.magnitude_limit * _COS8
+            lo[:] = -mc
+            hi[:] = mc
+        if self.boundary is not None:
+            x0, x1, y0, y1 = self.boundary
+            half = self.safety_radius / 2.0
+            wg = self.boundary_gain_factor * self.gain
+            np.minimum(hi[0::2], wg * (x1 - half - x[:, 0]) ** 3, out=hi[0::2])
+            np.maximum(lo[0::2], -wg * (x[:, 0] - x0 - half) ** 3, out=lo[0::2])
+            np.minimum(hi[1::2], wg * (y1 - half - x[:, 1]) ** 3, out=hi[1::2])
+            np.maximum(lo[1::2], -wg * (x[:, 1] - y0 - half) ** 3, out=lo[1::2])
+        i, j = self.pairs(x)
+        p = i.size
+        m = p + (nv if self.magnitude_limit is not None else 0)
+        A = np.zeros((m, nv))
+        bl = np.full(m, -inf)
+        bu = np.empty(m)
+        if p:
+            d = x[i] - x[j]
+            k = np.arange(p)
+            A[k, 2 * i] = -2.0 * d[:, 0]
+            A[k, 2 * i + 1] = -2.0 * d[:, 1]
+            A[k, 2 * j] = 2.0 * d[:, 0]
+            A[k, 2 * j + 1] = 2.0 * d[:, 1]
+            hij = np.einsum("ij,ij->i", d, d) - self.safety_radius**2
+            bu[:p] = self.gain * hij**3
+        if self.magnitude_limit is not None:
+            r = p + 2 * np.arange(n)
+            c = 2 * np.arange(n)
+            A[r, c] = _S2          # ( ux + uy) / sqrt 2
+            A[r, c + 1] = _S2
+            A[r + 1, c] = -_S2     # (-ux + uy) / sqrt 2
+            A[r + 1, c + 1] = _S2
+            bu[p:] = mc
+            bl[p:] = -mc
+        return lo, hi, A, bl, bu
+
+    def filter(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Safe velocities closest to ``u`` for controlled points ``x``.
+
+        Parameters
+        ----------
+        x : ndarray, shape (N, 2)
+            Controlled points (look-ahead points for unicycles).
+        u : ndarray, shape (N, 2)
+            Nominal single-integrator velocities.
+
+        Returns
+        -------
+        ndarray, shape (N, 2)
+            ``u`` itself (the same values, a new array) when it is already safe; the QP's
+            solution otherwise; zeros when the QP is infeasible (as on the testbed).
+        """
+        x = np.asarray(x, dtype=float)
+        u = np.asarray(u, dtype=float)
+        if x.ndim != 2 or x.shape[1] != 2 or u.shape != x.shape:
+            raise ValueError(f"x and u must both be (N, 2), got {x.shape} and {u.shape}")
+        n = x.shape[0]
+        lo, hi, A, bl, bu = self.constraints(x)
+        z0 = u.ravel()
+        if (np.all(lo <= z0) and np.all(z0 <= hi)
+                and (A.shape[0] == 0 or np.all(bl <= (Az := A @ z0)) and np.all(Az <= bu))):
+            self.last_active = np.zeros(n, dtype=bool)
+            return u.copy()
+        self.solved_steps += 1
+        z = None
+        if np.all(lo <= hi):
+            z = self._solve(z0, lo, hi, A, bl, bu)
+        if z is None:
+            self.infeasible_steps += 1
+            self.last_active = np.ones(n, dtype=bool)
+            return np.zeros_like(u)
+        out = z.reshape(n, 2)
+        self.last_active = np.any(out != u, axis=1)
+        return out
+
+
+def _positive(label: str, value) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
+            or not math.isfinite(value) or value <= 0:
+        raise ScenarioError(f"safety {label} must be a positive number, got {value!r}")
+
+
+# ---------------------------------------------------------------------- back ends --
+def _daqp_solve(z0, lo, hi, A, bl, bu):
+    """``min 0.5 ||z||^2 - z0^T z`` with DAQP (dual active set).
+
+    ``primal_tol`` 1e-12 rather than DAQP's 1e-6: with the default, the answer may violate
+    a constraint by up to 1e-6 (measured), which an exact solver (quadprog) does not.
+    """
+    import daqp  # a core dependency
+
+    nv = z0.size
+    big = 1e30  # DAQP's "no bound"
+    upper = np.concatenate([hi, bu])
+    lower = np.concatenate([lo, bl])
+    np.clip(upper, -big, big, out=upper)
+    np.clip(lower, -big, big, out=lower)
+    z, _fval, flag, _info = daqp.solve(np.eye(nv), -z0, A if A.shape[0] else np.zeros((0, nv)),
+                                       upper, lower, np.zeros(upper.size, dtype=np.int32),
+                                       primal_tol=1e-12)
+    if flag < 1:  # 1 optimal, 2 soft optimal; negative: infeasible or failure
+        return None
+    return np.asarray(z, dtype=float)
+
+
+def _qpsolvers_solve(name: str):
+    qpsolvers = require("qpsolvers", "qp")
+    if name not in qpsolvers.available_solvers:
+        raise MissingExtraError(
+            f"the QP solver '{name}' is not installed: pip install 'rendezvous[qp]'")
+
+    def solve(z0, lo, hi, A, bl, bu):
+        nv = z0.size
+        lower_rows = np.isfinite(bl)
+        G = np.vstack([A, -A[lower_rows]])
+        h = np.concatenate([bu, -bl[lower_rows]])
+        P = np.eye(nv)
+        kw = {}
+        if name in ("osqp", "clarabel", "piqp"):
+            import scipy.sparse as sp
+
+            P, G = sp.csc_matrix(P), sp.csc_matrix(G)
+        if name == "osqp":
+            kw = dict(eps_abs=1e-9, eps_rel=1e-9, polish=True, max_iter=20000)
+        lb = np.where(np.isfinite(lo), lo, -1e20)
+        ub = np.where(np.isfinite(hi), hi, 1e20)
+        try:
+            z = qpsolvers.solve_qp(P, -z0, G, h, lb=lb, ub=ub, solver=name, **kw)
+        except ValueError:  # e.g. quadprog's "constraints are inconsistent": infeasible
+            return None
+        return None if z is None else np.asarray(z, dtype=float)
+
+    return solve
