@@ -238,3 +238,214 @@ def test_dask_backend_same_tables(dask_client, tmp_path, reference):
     res = small(tmp_path / "dask", backend="dask", jobs=2)
     assert res.ran == 8
     assert tables(tmp_path / "dask") == tables(reference)
+
+
+# ------------------------------------------------------------- issue 8 defects --
+def cli(*args, timeout=180, **kw):
+    return subprocess.run([sys.executable, "-m", "rendezvous", *args], capture_output=True,
+                          text=True, timeout=timeout, **kw)
+
+
+def test_corrupt_trial_file_is_run_again(tmp_path, reference):
+    import shutil
+
+    out = tmp_path / "corrupt"
+    shutil.copytree(reference, out)
+    bad = out / "trials" / "p00-robots.count=12__t00002.json"
+    bad.write_text('{"status": "ok", "seed": 1, "lyap')  # cut short
+    other = out / "trials" / "p01-robots.count=16__t00000.json"
+    other.write_text("[]")  # valid JSON, not a record
+    p = cli("sweep", SMALL, "--trials", "4", "--set", SETS[0], "--out", str(out),
+            "--no-progress", "--no-figures")
+    assert p.returncode == 0, p.stderr
+    assert "Traceback" not in p.stderr
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 2, p.stderr
+    assert all(line.startswith("warning: ") and "again" in line for line in lines)
+    assert bad.name in lines[0] and other.name in lines[1]
+    assert "2 trials run, 6 already done" in p.stdout
+    assert tables(out) == tables(reference)
+    assert json.loads(bad.read_text())["status"] == "ok"
+
+
+def test_corrupt_trial_warning_in_the_library(tmp_path, reference):
+    import shutil
+
+    out = tmp_path / "corrupt_lib"
+    shutil.copytree(reference, out)
+    (out / "trials" / "p00-robots.count=12__t00000.json").write_text("")
+    with pytest.warns(UserWarning, match=r"t00000\.json is unreadable \(not valid JSON\)"):
+        res = small(out)
+    assert (res.ran, res.skipped) == (1, 7)
+    lines = []
+    (out / "trials" / "p00-robots.count=12__t00000.json").write_text("{}")
+    res = small(out, notify=lines.append)
+    assert res.ran == 1 and len(lines) == 1 and "not a trial record" in lines[0]
+
+
+def test_last_line_counts_failures_and_pluralizes(tmp_path):
+    # leaders.max_tree_distance = 0.3 m: no feasible leaders on any deployment (Eq. 11)
+    p = cli("sweep", SMALL, "--trials", "2", "--set", "leaders.max_tree_distance=0.3,null",
+            "--out", str(tmp_path / "f"), "--no-progress", "--no-figures")
+    assert p.returncode == 0, p.stderr
+    last = p.stdout.strip().splitlines()[-1]
+    assert last.startswith("4 trials run, 0 already done, in ")
+    assert "; 2 failed at set-up: see aggregate.csv; results in " in last
+    agg = {r["leaders.max_tree_distance"]: r for r in csv_rows(tmp_path / "f" / "aggregate.csv")}
+    assert agg["0.3"]["errors"] == "2" and agg[""]["errors"] == "0"
+    p = cli("sweep", SMALL, "--trials", "1", "--out", str(tmp_path / "one"), "--no-progress",
+            "--no-figures")
+    assert p.returncode == 0, p.stderr
+    last = p.stdout.strip().splitlines()[-1]
+    assert last.startswith("1 trial run, 0 already done, in ") and "failed" not in last
+    assert "# Sweep of scenario2_m2: 1 trial per point" in p.stdout
+
+
+def csv_rows(path):
+    import csv
+
+    with open(path) as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_table3_columns_only_beside_scenario5_setups(reference):
+    from rendezvous.sweep import aggregate
+    from rendezvous.sweep.report import markdown
+
+    head = (reference / "aggregate.csv").read_text().splitlines()[0]
+    assert "paper_" not in head  # a Scenario 2 grid: no Table III columns
+    assert "paper" not in (reference / "aggregate.md").read_text()
+    spec = make_spec("scenario5", 1, sets=["robots.count=40,60"])
+    agg = aggregate([], spec)
+    assert agg[0]["paper_d_sum_mean"] is None  # N = 40 is not Table III's set-up
+    assert agg[1]["paper_d_sum_mean"] == 1160
+    md = markdown(agg, spec)
+    assert "| 40 | 0/0 | - | - | - | - | - | - | - | - |" in md
+    assert "| 60 | 0/0 | - | - | - | - | 1160 | 134 | 1234 | 129 |" in md
+    # the name is not what makes a set-up Scenario 5's
+    from rendezvous.scenarios import load_scenario
+
+    copy = load_scenario("scenario5").resolved()
+    copy["name"] = "my_copy"
+    spec = make_spec(copy, 1, sets=["leaders.selection=random"])
+    assert aggregate([], spec)[0]["paper_d_sum_mean"] == 1747
+    renamed = dict(copy, k_max=5000)
+    assert "paper_d_sum_mean" not in aggregate([], make_spec(renamed, 1))[0]
+
+
+def test_fault_figures_in_rows_and_aggregate(tmp_path):
+    from rendezvous.api import run
+
+    res = run_sweep("scenario3", 2, tmp_path / "s3", figures=False)
+    rows = res.rows
+    for r in rows:
+        d = run("scenario3", seed=r["seed"]).to_dict()
+        assert r["n_orphans"] == len(d["orphans"])
+        assert r["counted_robots"] == d["counted_robots"]
+        assert r["n_final_orphans"] == len(d["final_orphans"])
+        assert r["algorithm1_reruns"] == d["algorithm1_reruns"]
+        assert r["n_regenerations"] == len(d["regenerations"]) > 0
+    agg = res.aggregate[0]
+    assert agg["n_regenerations_mean"] == pytest.approx(np.mean([r["n_regenerations"] for r in rows]))
+    assert agg["counted_robots_mean"] == pytest.approx(np.mean([r["counted_robots"] for r in rows]))
+    assert agg["algorithm1_reruns_std"] == pytest.approx(
+        np.std([r["algorithm1_reruns"] for r in rows], ddof=1))
+    head = (tmp_path / "s3" / "results.csv").read_text().splitlines()[0].split(",")
+    assert {"n_orphans", "counted_robots", "n_final_orphans", "algorithm1_reruns",
+            "n_regenerations"} <= set(head)
+    md = (tmp_path / "s3" / "aggregate.md").read_text()
+    assert "| Algorithm 1 re-runs | regenerations |" in md
+
+
+def test_one_trial_std_is_undefined_as_in_compare(tmp_path):
+    from rendezvous.tables import mean_std
+
+    res = small(tmp_path / "one", trials=1, sets=["robots.count=12"])
+    agg = res.aggregate[0]
+    assert agg["d_sum_mean"] == res.rows[0]["d_sum"] and agg["d_sum_std"] is None
+    assert mean_std([res.rows[0]["d_sum"]]) == (res.rows[0]["d_sum"], None)
+
+
+def test_deployment_figure_from_the_trial_record(tmp_path, monkeypatch):
+    import rendezvous.api as api
+    from rendezvous.sweep import load_trials, write_figures
+
+    out = tmp_path / "dep"
+    res = small(out, trials=2, figures=True)
+    assert (out / "deployment.png").stat().st_size > 1000
+    recs = load_trials(out)
+    first = next(r for r in recs if r["point"] == 0 and r["trial"] == 0)
+    dep = first["deployment"]
+    from rendezvous.scenarios import load_scenario
+
+    ref = api.run(load_scenario(SMALL, {"robots.count": 12}), seed=first["seed"])
+    assert np.array_equal(np.array(dep["positions"]), ref.initial_positions)
+    assert dep["leaders"] == [int(x) for x in ref.leaders]
+    assert all(("deployment" in r) == (r["trial"] == 0) for r in recs)
+    # drawing the figures again runs no set-up and no simulation
+    (out / "deployment.png").unlink()
+
+    def boom(*a, **k):
+        raise AssertionError("a figure ran a set-up")
+
+    monkeypatch.setattr(api, "setup", boom)
+    monkeypatch.setattr(api, "run", boom)
+    from rendezvous.sweep import make_spec as spec_of
+
+    paths = write_figures(out, spec_of(SMALL, 2, sets=SETS), recs)
+    assert out / "deployment.png" in paths and (out / "deployment.png").exists()
+    assert res.ran == 4
+
+
+def test_unreachable_ray_address_fails_fast(tmp_path):
+    pytest.importorskip("ray", reason="the 'ray' extra is not installed")
+    t0 = time.perf_counter()
+    p = cli("sweep", SMALL, "--trials", "1", "--backend", "ray", "--address", "127.0.0.1:1",
+            "--out", str(tmp_path / "r"), "--no-progress", timeout=120)
+    took = time.perf_counter() - t0
+    assert p.returncode == 2, p.stderr
+    assert p.stderr.strip().count("\n") == 0 and "Traceback" not in p.stderr
+    assert p.stderr.startswith("error: cannot reach the Ray cluster at 127.0.0.1:1")
+    assert took < 45, f"took {took:.0f} s (it retried for over a minute before)"
+
+
+def test_unreachable_dask_address_fails_fast(tmp_path):
+    pytest.importorskip("distributed", reason="the 'dask' extra is not installed")
+    p = cli("sweep", SMALL, "--trials", "1", "--backend", "dask", "--address",
+            "tcp://127.0.0.1:1", "--out", str(tmp_path / "d"), "--no-progress", timeout=120)
+    assert p.returncode == 2, p.stderr
+    assert p.stderr.strip().count("\n") == 0
+    assert p.stderr.startswith("error: cannot reach the Dask cluster at tcp://127.0.0.1:1")
+
+
+def test_ctrl_c_says_how_to_resume(tmp_path):
+    out = tmp_path / "ctrl c"  # a space: the printed command must quote it
+    cmd = ["sweep", "scenario5", "--trials", "8", "--jobs", "2", "--no-progress",
+           "--no-figures", "--out", str(out)]
+    # a terminal's Ctrl-C reaches the whole process group: the sweep and its workers
+    proc = subprocess.Popen([sys.executable, "-m", "rendezvous", *cmd], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.time() + 90
+    while time.time() < deadline:
+        if (out / "trials").exists() and len(list((out / "trials").glob("*.json"))) >= 2:
+            break
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr and "KeyboardInterrupt" not in stderr
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1, stderr
+    kept = len(list((out / "trials").glob("*.json")))
+    assert 2 <= kept < 8
+    import shlex
+
+    assert lines[0].startswith(f"interrupted: {kept} of 8 trials done, kept in ")
+    resume = lines[0].split("resume with: ", 1)[1]
+    argv = shlex.split(resume)
+    assert argv[0] == "rendezvous" and argv[1:] == ["sweep", "scenario5", "--trials", "8",
+                                                    "--jobs", "2", "--out", str(out),
+                                                    "--no-figures"]
+    p = cli(*argv[1:], "--no-progress")
+    assert p.returncode == 0, p.stderr
+    assert f"{8 - kept} trial" in p.stdout and f"{kept} already done" in p.stdout

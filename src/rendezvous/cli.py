@@ -322,38 +322,46 @@ def sweep(
     no_figures: bool = typer.Option(False, "--no-figures", help="Skip convergence.png and deployment.png."),
 ):
     """Run (or resume) a Monte-Carlo sweep: trials x grid, tables and figures in --out."""
-    from .sweep import run_sweep
+    import shlex
+
+    from .sweep import SweepInterrupted, run_sweep, summary_line
+    from .sweep.report import plural
 
     with user_errors():
         folder = out_dir if out_dir is not None else Path("sweeps") / Path(scenario).stem
         _prepare_out(folder, "sweep")
-        bar = None
-        task = None
+        progress = DelayedProgress(f"sweep {scenario}", enabled=not no_progress)
 
-        def progress(done: int, total: int) -> None:
-            nonlocal bar, task
-            if no_progress:
-                return
-            if bar is None:
-                from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+        def notify(line: str) -> None:
+            err.print(f"warning: {line}", markup=False, highlight=False, soft_wrap=True)
 
-                bar = Progress(TextColumn(f"sweep {scenario}"), BarColumn(),
-                               TextColumn("trial {task.completed}/{task.total}"),
-                               TimeElapsedColumn(), TimeRemainingColumn(), console=err, transient=True)
-                bar.start()
-                task = bar.add_task("sweep", total=total)
-            bar.update(task, completed=done)
+        def resume_command() -> str:
+            cmd = ["rendezvous", "sweep", scenario, "--trials", str(trials)]
+            cmd += ["--jobs", str(jobs)] if jobs != 1 else []
+            cmd += ["--backend", backend] if backend != "local" else []
+            cmd += ["--address", address] if address else []
+            for item in sets:
+                cmd += ["--set", item]
+            cmd += ["--seed", str(seed)] if seed is not None else []
+            cmd += ["--out", str(folder)]
+            cmd += ["--no-figures"] if no_figures else []
+            return shlex.join(cmd)
 
         try:
             res = run_sweep(scenario, trials, folder, sets=sets, seed=seed, jobs=jobs,
                             backend=backend, address=address, progress=progress,
-                            figures=not no_figures)
+                            figures=not no_figures, notify=notify)
+        except KeyboardInterrupt as exc:
+            progress.close()
+            kept = (f"{exc.done} of {plural(exc.total, 'trial')} done, kept in {exc.directory}; "
+                    if isinstance(exc, SweepInterrupted) else "")
+            err.print(f"interrupted: {kept}resume with: {resume_command()}", markup=False,
+                      highlight=False, soft_wrap=True)
+            raise typer.Exit(130) from None
         finally:
-            if bar is not None:
-                bar.stop()
+            progress.close()
         out.print((folder / "aggregate.md").read_text(), markup=False, highlight=False, soft_wrap=True)
-        out.print(f"{res.ran} trials run, {res.skipped} already done, in {res.wall_time:.1f} s; "
-                  f"results in {folder}/", highlight=False)
+        out.print(summary_line(res, folder), highlight=False, markup=False, soft_wrap=True)
 
 
 @app.command()

@@ -532,27 +532,35 @@ def save_comparison_figures(c, directory) -> list[Path]:
 
 
 def save_sweep_figures(directory, curves, deployment=None, *, trials=None, arena=None,
-                       obstacles=None, name="sweep", seed=None) -> list[Path]:
+                       obstacles=None, name="sweep", point=None, seed=None,
+                       progress=None) -> list[Path]:
     """A sweep's ``convergence.png`` (mean ``L(k)`` per grid point, Fig. 10) and
     ``deployment.png`` (the first trial's deployment record, Fig. 9).
 
     ``deployment`` is that record (``positions``, ``leaders``, ``links``), as the trial
-    stored it; without it (a folder written before it was stored) there is no
-    ``deployment.png``.
+    stored it (``point`` names its grid point in the title); without it (a folder written
+    before trials stored it) there is no ``deployment.png``.  ``progress(done, total,
+    phase="figures")`` after each file.
     """
     d = Path(directory)
     paths = []
+    total = bool(curves) + bool(deployment)
     if curves:
         fig, axes = figure(figsize=(6.5, 4))
         plot_sweep_convergence(curves, ax=axes[0, 0], trials=trials, title=f"{name}: mean L(k)")
         save_figure(fig, d / "convergence.png")
         paths.append(d / "convergence.png")
+        if progress is not None:
+            progress(len(paths), total, phase="figures")
     if deployment:
         fig, axes = figure(figsize=(6, 6))
-        where = f", trial 0 (seed {seed})" if seed is not None else ", trial 0"
+        where = (f" ({point})" if point else "") + ", trial 0" + (
+            f" (seed {seed})" if seed is not None else "")
         plot_deployment(deployment["positions"], obstacles=obstacles, ax=axes[0, 0],
                         arena=arena, title=f"{name}{where}", leaders=deployment.get("leaders"),
                         links=deployment.get("links"))
         save_figure(fig, d / "deployment.png")
         paths.append(d / "deployment.png")
+        if progress is not None:
+            progress(len(paths), total, phase="figures")
     return paths

@@ -192,18 +192,20 @@ def mean_curves(records: list[dict], spec: SweepSpec) -> list[tuple[dict, np.nda
     return out
 
 
-def write_figures(out: Path, spec: SweepSpec, records: list[dict]) -> list[Path]:
+def write_figures(out: Path, spec: SweepSpec, records: list[dict], progress=None) -> list[Path]:
     """``convergence.png`` (mean L(k) per point, Fig. 10 style) and ``deployment.png``
-    (the first trial's deployment, from its record, Fig. 9 style)."""
+    (trial 0's deployment, from its record, of the first grid point that ran; Fig. 9)."""
     from ..plotting import save_sweep_figures
 
-    first = next((r for r in records if r["point"] == 0 and r["trial"] == 0), None)
-    deployment = None if first is None else first.get("deployment")
+    first = next((r for r in records if r["trial"] == 0 and r.get("deployment")), None)
+    deployment = None if first is None else first["deployment"]
+    point = None if first is None else ", ".join(f"{k} = {v}" for k, v in first["overrides"].items())
     arena = (spec.config["arena"]["x"], spec.config["arena"]["y"])
     obstacles = (spec.config.get("obstacles") or {}).get("polygons")
     return save_sweep_figures(
         out, mean_curves(records, spec), deployment, trials=spec.trials, arena=arena,
-        obstacles=obstacles, name=str(spec.config.get("name")), seed=spec.seeds[0])
+        obstacles=obstacles, name=str(spec.config.get("name")), point=point or None,
+        seed=spec.seeds[0], progress=progress)
 
 
 def summary_line(result, folder) -> str:

@@ -86,7 +86,8 @@ def run_sweep(
     address : str, optional
         Ray or Dask cluster to connect to instead of starting a local one.
     progress : callable, optional
-        ``progress(done, total)`` after every finished trial (the sweep's main loop).
+        ``progress(done, total, phase="trials")`` after every finished trial, and
+        ``progress(done, total, phase="figures")`` after each figure.
     figures : bool
         Write ``convergence.png`` and ``deployment.png``.
     notify : callable, optional
@@ -111,7 +112,7 @@ def run_sweep(
     total = len(spec.points) * spec.trials
     done = [skipped]
     if progress is not None:
-        progress(done[0], total)
+        progress(done[0], total, phase="trials")
 
     def on_done(name: str, record: dict) -> None:
         from ..io import atomic_write_json
@@ -119,7 +120,7 @@ def run_sweep(
         atomic_write_json(out / "trials" / name, record)
         done[0] += 1
         if progress is not None:
-            progress(done[0], total)
+            progress(done[0], total, phase="trials")
 
     if tasks:
         try:
@@ -129,7 +130,7 @@ def run_sweep(
     records = load_trials(out, spec)
     rows, agg = write_tables(out, spec, records)
     if figures:
-        write_figures(out, spec, records)
+        write_figures(out, spec, records, progress=progress)
     return SweepResult(out, rows, agg, ran=len(tasks), skipped=skipped,
                        wall_time=time.perf_counter() - t0)
 

@@ -86,13 +86,12 @@ def read_trial(path: Path, point: dict, seed: int) -> tuple[dict | None, str | N
     return rec, None
 
 
-def pending_tasks(out: Path, spec: SweepSpec, notify: Callable[[str], None],
-                  deployment_of=(0, 0)) -> tuple[list, int]:
+def pending_tasks(out: Path, spec: SweepSpec,
+                  notify: Callable[[str], None]) -> tuple[list, int]:
     """The tasks still to run and the number of trials already done.
 
     A trial file that cannot be read is run again: ``notify`` gets one line naming it.
-    The task of trial ``deployment_of = (point, trial)`` keeps its deployment for the
-    figure.
+    Trial 0 of every grid point keeps its deployment, for the deployment figure.
     """
     tasks, skipped = [], 0
     for pi, point in enumerate(spec.points):
@@ -105,7 +104,7 @@ def pending_tasks(out: Path, spec: SweepSpec, notify: Callable[[str], None],
                 continue
             if why is not None:
                 notify(f"{path} is unreadable ({why}): running trial {t} of point {pi} again")
-            tasks.append((path.name, spec.config, point, s, (pi, t) == tuple(deployment_of)))
+            tasks.append((path.name, spec.config, point, s, t == 0))
     return tasks, skipped
 
 
