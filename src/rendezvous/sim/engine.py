@@ -34,7 +34,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..controllers.base import Controller, Observation, Problem, row_norm, saturate
-from ..dynamics import SingleIntegrator
+from ..dynamics import Dynamics, SingleIntegrator
 from ..grouping import Forest, elect_leader, regenerate_groups
 from ..metrics import connectivity_at
 from ..sensing import Frames, SensingModel, make_sensor
@@ -97,6 +97,15 @@ class Simulation:
         and again on every topology change, and log its figures (R20).
     loss_probability : float
         Message loss of those Algorithm 1 runs (seeded from the run's generator).
+    dynamics : Dynamics, optional
+        The robots' motion model (:class:`rendezvous.dynamics.Dynamics`; default the
+        single integrator ``q(k+1) = q(k) + dt v(k)``, Eq. 1, R1).  The engine calls
+        ``dynamics.reset(q(0), rng)`` on :meth:`reset` (``rng``: a fixed child of the
+        run's seed, so drawing from it never shifts the controller's stream) and
+        ``q = dynamics.step(v, dt)`` each step with the world-frame velocity of the
+        controlled points, bounded by ``S_m`` (R2).  The algorithm sees and steers the
+        controlled points ``q``; ``dynamics.positions`` and ``dynamics.heading`` are the
+        robots' real positions and headings (issue 9).
     """
 
     def __init__(
@@ -122,6 +131,7 @@ class Simulation:
         arena=None,
         algorithm1: bool = False,
         loss_probability: float = 0.0,
+        dynamics: Dynamics | None = None,
     ):
         if record not in ("full", "summary"):
             raise ValueError("record must be 'full' or 'summary'")
@@ -140,6 +150,13 @@ class Simulation:
         self.record = record
         self.connectivity = connectivity
         self.seed = seed
+        # a SeedSequence counts the children spawned from it (the noisy sensor spawns
+        # one): keep its state as given, so that every reset() and every Simulation of
+        # the same seed object starts from the same streams
+        self._seed_state = (
+            (seed.entropy, tuple(seed.spawn_key), seed.pool_size, seed.n_children_spawned)
+            if isinstance(seed, np.random.SeedSequence) else None
+        )
         self.obstacles = obstacles  # R19: line of sight for every graph the engine builds
         self.sensing = sensing
         self.events = events if events is not None else EventSchedule()
@@ -151,17 +168,22 @@ class Simulation:
         self.arena = None if arena is None else np.asarray(arena, dtype=float).reshape(2, 2)
         self.use_algorithm1 = bool(algorithm1)
         self.loss_probability = float(loss_probability)
-        self.dynamics = SingleIntegrator()
+        self.dynamics = SingleIntegrator() if dynamics is None else dynamics
         self.reset()
 
     # ------------------------------------------------------------------ life cycle --
     def reset(self) -> None:
         """Back to ``k = 0`` with a fresh generator from ``seed``."""
         n = self.q0.shape[0]
-        self.rng = np.random.default_rng(self.seed)
+        if self._seed_state is not None:
+            entropy, key, pool, spawned = self._seed_state
+            self.rng = np.random.default_rng(np.random.SeedSequence(
+                entropy, spawn_key=key, pool_size=pool, n_children_spawned=spawned))
+        else:
+            self.rng = np.random.default_rng(self.seed)
         self.k = 0
         self.q = self.q0.copy()
-        self._q_next = np.empty_like(self.q)
+        self.dynamics.reset(self.q0, self._child_rng(7920))
         self.parent = self.forest.parent.copy()
         self.root = self.forest.root.copy()
         self.active = np.ones(n, dtype=bool)
@@ -259,14 +281,17 @@ class Simulation:
         self._counted_path = log.counted_path = np.zeros(n) if len(self.events) else None
         self._a1_rng = None
         if self.use_algorithm1 and self.loss_probability > 0:
-            # a fixed child of the run's seed: the same after every reset(), and it never
-            # shifts the stream the controller and the sensor draw from
-            ss = self.rng.bit_generator.seed_seq
-            self._a1_rng = np.random.default_rng(
-                np.random.SeedSequence(ss.entropy, spawn_key=tuple(ss.spawn_key) + (7919,))
-            )
+            self._a1_rng = self._child_rng(7919)
         if self.use_algorithm1:
             log.algorithm1 = self._run_algorithm1(self._current_graph())
+
+    def _child_rng(self, key: int) -> np.random.Generator:
+        """A fixed child of the run's seed: the same after every reset(), and it never
+        shifts the stream the controller and the sensor draw from."""
+        ss = self.rng.bit_generator.seed_seq
+        return np.random.default_rng(
+            np.random.SeedSequence(ss.entropy, spawn_key=tuple(ss.spawn_key) + (key,))
+        )
 
     def _refresh_masks(self) -> None:
         # robots that count in L, D_sum and the stop: active, non-leader, with a leader
@@ -322,8 +347,7 @@ class Simulation:
         v, speed = saturate(sensor.to_world(cmd.velocity), self.max_speed)  # R2
         if self._any_inactive:
             v, speed = self._override(k, v, speed)
-        q_next = self.dynamics.step(self.q, v, self.dt, self._q_next)
-        self._q_next = self.q
+        q_next = self.dynamics.step(v, self.dt)
         self.q = q_next
         self._path += self.dt * speed
         if self._counted_path is not None:
