@@ -150,3 +150,28 @@ def test_cli_compare(tmp_path):
                         "--algorithms", "hierarchical,nope"], capture_output=True, text=True,
                        timeout=120)
     assert p.returncode == 2 and "Traceback" not in p.stderr and "unknown controller" in p.stderr
+
+
+def test_one_run_std_is_undefined_as_in_sweep():
+    # compare gave 0.0 and sweep None for the STD of a single value: both None now
+    from rendezvous.tables import mean_std
+
+    c = compare([small("tiny_one", 5)], "hierarchical", deployments=1, seed=2)
+    t = c.table[0]
+    r = c.runs[0]
+    assert r["converged"]
+    assert (t["k_stop_mean"], t["k_stop_std"]) == mean_std([r["k_stop"]]) == (r["k_stop"], None)
+    assert t["d_sum_std"] is None
+    assert f"{r['k_stop']} ± -" in c.format_table()
+
+
+def test_table_i_beside_scenario1_setups_only():
+    from rendezvous.scenarios import load_scenario
+
+    copy = load_scenario("scenario1_n10").resolved()
+    copy["name"] = "my_scenario1"  # the set-up counts, not the name
+    changed = dict(copy, name="scenario1_n10_fast", k_max=600)
+    c = compare([copy, changed], "hierarchical", deployments=1, seed=0)
+    t = {r["scenario"]: r for r in c.table}
+    assert (t["my_scenario1"]["paper_d_sum"], t["my_scenario1"]["paper_k_stop"]) == (9.31, 549)
+    assert t["scenario1_n10_fast"]["paper_d_sum"] is None
