@@ -1,0 +1,1 @@
+"""Stand-in for ``rps.utilities``: ``transformations`` and ``barrier_certificates``."""
