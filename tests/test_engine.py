@@ -305,3 +305,16 @@ def test_a_unicycle_plugs_into_the_engine():
     # the engine's q are the controlled look-ahead points of the robots' poses
     assert np.allclose(sim.q, lookahead_points(uni.positions, uni.heading, uni.projection_distance))
     assert sim.log.dynamics == "unicycle"
+
+
+def test_run_reports_the_simulate_and_connectivity_phases():
+    calls = []
+    _tiny(k_max=3000).run(progress=lambda d, t, phase=None: calls.append((d, t, phase)),
+                          progress_every=100)
+    sim_calls = [c for c in calls if c[2] is None]
+    assert sim_calls[0] == (100, 3000, None) and sim_calls[-1][0] == _tiny().run().steps
+    assert calls[-2:] == [(0, 1, "connectivity"), (1, 1, "connectivity")]
+    # summary recording measures connectivity during the run: no post-run phase
+    calls.clear()
+    _tiny(record="summary").run(progress=lambda d, t, phase=None: calls.append(phase))
+    assert "connectivity" not in calls

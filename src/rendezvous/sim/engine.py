@@ -608,9 +608,11 @@ class Simulation:
     def run(self, progress=None, progress_every: int = 200, config=None, seed=None):
         """Run to the stop condition or ``k_max`` and return a :class:`RunResult`.
 
-        ``progress(k, k_max)`` is called every ``progress_every`` steps; ``config`` and
-        ``seed`` are stored in the result as given.  The result is built from the log
-        only (:meth:`finish`, :meth:`RunResult.from_log
+        ``progress(k, k_max)`` is called every ``progress_every`` steps (the main phase,
+        ``"simulate"``), then ``progress(done, total, phase="connectivity")`` at the start
+        and end of the post-run connectivity figures (R13); ``config`` and ``seed`` are
+        stored in the result as given.  The result is built from the log only
+        (:meth:`finish`, :meth:`RunResult.from_log
         <rendezvous.results.RunResult.from_log>`).
         """
         from ..results import RunResult
@@ -625,7 +627,8 @@ class Simulation:
         wall = time.perf_counter() - t0
         if progress is not None:
             progress(self.k, self.k_max)
-        return RunResult.from_log(log, wall_time=wall, config=config, seed=seed)
+        return RunResult.from_log(log, wall_time=wall, config=config, seed=seed,
+                                  progress=progress)
 
 
 class _EventState:
