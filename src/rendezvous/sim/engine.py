@@ -7,10 +7,17 @@ operations whatever ``N`` is.
 
 Step ``k`` (``k = 1..k_max``) maps ``q(k-1)`` to ``q(k)``.  After the update the engine
 checks the stop condition (Eq. 15, R4) and records ``L`` (Eq. 13, R6), the largest
-robot-to-parent distance (R13) and each robot's path length (Eq. 14, Theorem 3).
+robot-to-parent distance (R13) and each robot's path length (Eq. 14, Theorem 3).  The
+motion itself is the dynamics model's (:mod:`rendezvous.dynamics`, the single integrator
+by default, R1): the engine hands it the bounded velocities of the controlled points.
 
-Events (:mod:`rendezvous.sim.events`) are applied here, at the start of their step (R15),
-never inside a controller.  Their steps are precomputed, so a step with no event due
+Everything the run records goes into one plain record, ``sim.log``
+(:class:`~rendezvous.sim.log.RunLog`); :meth:`Simulation.run` returns a
+:class:`~rendezvous.results.RunResult` built from that record alone.
+
+Events (:mod:`rendezvous.sim.events`, one class per kind) are applied here, at the start
+of their step (R15), never inside a controller, through a narrow view of the engine's
+state (:class:`~rendezvous.sim.events.EventState`).  Their steps are precomputed, so a step with no event due
 costs one integer comparison.  A topology change (fault, reconnection, link event)
 re-runs Algorithm 1 on the new graph (its rounds and messages are logged) and
 regenerates the affected trees (R12, :func:`rendezvous.grouping.regenerate_groups`);
@@ -49,6 +56,12 @@ LIVE_CONNECTIVITY_LIMIT = 5000
 
 @dataclass(frozen=True)
 class StepInfo:
+    """What :meth:`Simulation.step` returns (Gymnasium-style).
+
+    ``k``: the step just taken; ``terminated``: stopped by Eq. (15) (R4), the task's own
+    end; ``truncated``: reached ``k_max`` without it; ``lyapunov``: ``L(k)`` (Eq. 13).
+    """
+
     k: int
     terminated: bool
     truncated: bool
