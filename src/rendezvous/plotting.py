@@ -135,7 +135,7 @@ def _xy_labels(ax) -> None:
 def plot_trajectories(result, ax=None, show_trees: bool = True, title: str | None = None,
                       leader_label: str = "leaders"):
     """Trajectories, initial positions (hollow), leaders (filled, where they started),
-    final positions (x) and initial trees (dotted).
+    final positions (X, black edge) and initial trees (dotted).
 
     ``leader_label`` names the filled markers in the legend (``"root"`` for a baseline,
     whose robots do not track the root).
@@ -158,8 +158,8 @@ def plot_trajectories(result, ax=None, show_trees: bool = True, title: str | Non
     ax.scatter(q0[lead, 0], q0[lead, 1], c=[colors[i] for i in range(len(lead))], s=90,
                marker="o", edgecolors="k", zorder=4, label=leader_label)
     qf = np.asarray(result.final_positions, dtype=float)
-    ax.scatter(qf[:, 0], qf[:, 1], marker="x", c=col, s=28, lw=1.2, zorder=5,
-               label="final positions")
+    ax.scatter(qf[:, 0], qf[:, 1], marker="X", c=col, edgecolors="k", s=55, lw=0.6,
+               zorder=5, label="final positions")
     for i, d in enumerate(lead):
         ax.annotate(str(int(d)), q0[d], textcoords="offset points", xytext=(5, 5), fontsize=8)
     ax.set_aspect("equal")
@@ -247,7 +247,8 @@ def plot_fault_trajectories(result, ax=None, title: str | None = None):
     handles = [Line2D([], [], color="red", marker="x", ls="--", label="mobility fault"),
                Line2D([], [], color="red", marker="s", mfc="none", ls="", label="comm. fault"),
                Line2D([], [], color="red", marker="^", ls="", label="reconnected"),
-               Line2D([], [], color="0.3", marker="x", ls="", label="final positions")]
+               Line2D([], [], color="0.5", marker="X", mec="k", mew=0.6, ls="",
+                      label="final positions")]
     ax.legend(handles=handles, loc="best", fontsize=7)
     return ax
 
@@ -272,7 +273,7 @@ def plot_fault_convergence(result, ax=None, log: bool = False):
 
     Each event is a vertical line in its kind's style; events at the same step share the
     line's height (one segment each, so none hides another).  Their labels sit above the
-    plot, not over the curve, one label per step ("t = 26: mobility 5, comm 20"), with
+    plot, not over the curve, one label per step ("k = 26: mobility 5, comm 20"), with
     labels of nearby steps joined so that they do not overlap.
     """
     ax = _axes(ax, (6.5, 4.2))
@@ -299,7 +300,7 @@ def plot_fault_convergence(result, ax=None, log: bool = False):
         else:
             clusters.append([step])
     for cl in clusters:
-        text = "; ".join(f"t = {s}: " + ", ".join(_event_text(e) for e in by_step[s])
+        text = "; ".join(f"k = {s}: " + ", ".join(_event_text(e) for e in by_step[s])
                          for s in cl)
         ax.annotate(text, xy=(cl[0], 1.0), xycoords=("data", "axes fraction"),
                     xytext=(0, 3), textcoords="offset points", rotation=90, fontsize=7,
