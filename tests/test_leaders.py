@@ -394,3 +394,94 @@ def test_bad_tables():
 def test_errors_are_rendezvous_errors():
     assert issubclass(InfeasibleLeadersError, RendezvousError)
     assert issubclass(DisconnectedGraphError, RendezvousError)
+
+
+# --------------------------------------------------------------------------------------
+# Size: M = 1 without the table, refusals up front, progress (issue 8 item 7)
+# --------------------------------------------------------------------------------------
+
+
+@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(data=st.data())
+def test_eccentricity_equals_brute_force_for_one_leader(data):
+    g = data.draw(random_graphs())
+    n = g.shape[0]
+    t = shortest_path_table(g)
+    pool = data.draw(st.one_of(st.none(), st.lists(st.integers(0, n - 1), min_size=1, unique=True)))
+    max_dist = data.draw(st.one_of(st.none(), st.sampled_from(sorted(set(t.ravel().tolist())))))
+    kw = dict(candidates=pool, max_tree_distance=max_dist)
+    brute = run(g, 1, "brute_force", **kw)
+    for source in (g, t):  # from the graph (rows in chunks) and from a given table
+        ecc = run(source, 1, "eccentricity", **kw)
+        if brute == "infeasible":
+            assert ecc == "infeasible"
+            continue
+        same_result(brute, ecc)
+        assert ecc.evaluated == brute.evaluated and ecc.method == "eccentricity"
+
+
+def test_auto_takes_eccentricity_for_one_leader():
+    sel = select_leaders(path_graph(5), 1)
+    assert sel.method == "eccentricity" and sel.leaders == (2,)
+    with pytest.raises(ScenarioError, match="chooses one leader"):
+        select_leaders(path_graph(5), 2, method="eccentricity")
+
+
+def test_a_table_too_large_is_refused_before_any_work():
+    with pytest.raises(ScenarioError) as info:
+        select_leaders(path_graph(50), 2, memory_limit=10_000)
+    msg = str(info.value)
+    assert msg == ("Algorithm 3 (brute_force) for M = 2 needs the 50 x 50 shortest-path table "
+                   "T_b (19.5 KiB), more than the 9.8 KiB allowed: give leaders.ids or use "
+                   "selection: random (or leaders.count: 1, which needs no table)")
+    # one leader needs no table: the same limit does not stop it
+    assert select_leaders(path_graph(50), 1, memory_limit=10_000).leaders == (24,)
+
+
+@pytest.mark.parametrize("m", [1, 2])
+def test_rows_estimated_too_long_are_refused_after_the_first(m):
+    calls = []
+    with pytest.raises(ScenarioError, match=r"needs 40 Dijkstra runs on N = 40 robots, about "
+                                            r".* over the 0 s limit: give leaders.ids"):
+        select_leaders(path_graph(40), m, time_limit=0.0,
+                       progress=lambda d, t, phase=None: calls.append((d, t, phase)))
+    assert calls == [(0, 40, "leaders")]  # refused after one timed row
+
+
+def test_progress_reports_the_rows_in_phase_leaders():
+    for m in (1, 2):
+        calls = []
+        select_leaders(path_graph(30), m, progress=lambda d, t, phase=None: calls.append((d, t, phase)))
+        assert {c[2] for c in calls} == {"leaders"}
+        rows = [c for c in calls if c[1] == 30]
+        assert rows[0] == (0, 30, "leaders") and rows[-1] == (30, 30, "leaders")
+        assert [c[0] for c in rows] == sorted(c[0] for c in rows)
+        if m == 2:  # then the brute force over C(30, 2) = 435 subsets
+            assert calls[-1] == (435, 435, "leaders") and calls[len(rows)][1] == 435
+    calls = []
+    select_leaders(path_graph(30), 2, method="exact",
+                   progress=lambda d, t, phase=None: calls.append((d, t, phase)))
+    search = [c for c in calls if c[1] != 30]  # one tick per radius searched
+    assert search and all(0 < d < t for d, t, _ in search)
+
+
+def test_a_scenario_too_large_for_algorithm3_is_one_line(monkeypatch):
+    import rendezvous.leaders as leaders_mod
+    from rendezvous.api import scenario_leaders, setup
+
+    data = {"arena": {"x": [0, 20], "y": [0, 20]},
+            "robots": {"count": 400, "deployment": {"kind": "grid", "spacing": 0.5}},
+            "leaders": {"count": 1}, "controller": {"name": "hierarchical", "safe_range": 0.4}}
+    monkeypatch.setattr(leaders_mod, "TIME_LIMIT", 1e-6)
+    with pytest.raises(ScenarioError, match="400 Dijkstra runs on N = 400 robots") as info:
+        setup(data)
+    assert "\n" not in str(info.value)
+    monkeypatch.setattr(leaders_mod, "TIME_LIMIT", 1800.0)
+    monkeypatch.setattr(leaders_mod, "TABLE_MEMORY_LIMIT", 1000)
+    data["leaders"] = {"count": 2}
+    with pytest.raises(ScenarioError, match="400 x 400 shortest-path table"):
+        scenario_leaders(data)
+    data["leaders"] = {"count": 1}  # M = 1 fits without the table: the same center
+    st_ = setup(data)
+    brute = select_leaders(st_.graph, 1, method="brute_force", memory_limit=1e9)
+    assert tuple(st_.forest.leaders.tolist()) == scenario_leaders(data).leaders == brute.leaders

@@ -282,15 +282,20 @@ def compare(
 def leaders(
     scenario: str = typer.Argument(..., help="Scenario YAML file or preset name."),
     method: Optional[str] = typer.Option(None, "--method", "-m",
-                                         help="auto, brute_force or exact (default: the scenario's leaders.method)."),
+                                         help="auto, brute_force, exact or eccentricity (M = 1) (default: the scenario's leaders.method)."),
     seed: Optional[int] = typer.Option(None, "--seed", "-s", help="Override the scenario's seed (the deployment)."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
+    no_progress: bool = typer.Option(False, "--no-progress", help="Never show a progress bar."),
 ):
     """Choose leaders by Algorithm 3 (Eq. 9-12) on the scenario's initial graph."""
     from .api import scenario_leaders
 
     with user_errors():
-        sel = scenario_leaders(scenario, seed=seed, method=method)
+        progress = DelayedProgress(f"{scenario}", enabled=not no_progress, main="leaders")
+        try:
+            sel = scenario_leaders(scenario, seed=seed, method=method, progress=progress)
+        finally:
+            progress.close()
         d = sel.to_dict()
         if as_json:
             sys.stdout.write(json.dumps(d) + "\n")

@@ -8,8 +8,12 @@ given order (R11); ``|V_m|`` counts the leader (R21); among tied optima the firs
 lexicographic order of combinations wins, as the paper's strict ``<`` does, and the number
 of tied subsets is reported (R22).
 
-Two methods compute the same answer:
+Three methods compute the same answer:
 
+``eccentricity`` (``M = 1`` only)
+    The graph center: the candidate of smallest eccentricity, from Dijkstra rows computed
+    a few at a time, keeping only each row's maximum, so memory stays ``O(chunk N)``
+    instead of the ``N x N`` table.
 ``brute_force``
     The paper's Algorithm 3: every ``M``-subset of the pool, evaluated in vectorized chunks.
 ``exact``
@@ -25,6 +29,12 @@ Two methods compute the same answer:
     enumerated to take the lexicographically first and count ties.  Its worst case is a
     tight or infeasible Eq. (10), when many covering subsets must be checked before one
     fits (or none is proved to).
+
+Size: ``brute_force`` and ``exact`` need the ``N x N`` table ``T_b`` (``8 N^2`` bytes);
+``select_leaders`` refuses, before any work, a table larger than :data:`TABLE_MEMORY_LIMIT`,
+and a selection whose Dijkstra rows are estimated (from the first row, timed) to take
+longer than :data:`TIME_LIMIT`, with one line of advice.  ``auto`` takes ``eccentricity``
+for ``M = 1``.  Progress is reported as ``progress(done, total, phase="leaders")``.
 
 Distances are read as ``table[leader, robot]`` (row = source robot, as the paper's ``T_b``);
 for the symmetric table of an undirected graph the orientation does not matter.
@@ -63,8 +73,13 @@ __all__ = [
     "select_leaders",
 ]
 
-METHODS = ("auto", "brute_force", "exact")
+METHODS = ("auto", "brute_force", "exact", "eccentricity")
 AUTO_BRUTE_FORCE_LIMIT = 200_000
+#: Most bytes the ``N x N`` table of ``brute_force`` / ``exact`` may take (read at call time).
+TABLE_MEMORY_LIMIT = 4 * 2**30
+#: Longest estimated time (s) of the Dijkstra rows before a selection is refused up front.
+TIME_LIMIT = 1800.0
+_ROW_CHUNK_SECONDS = 0.25  # aim of one chunk of Dijkstra rows (progress granularity)
 # Upper bound on the elements of one (S, N) work array of the brute force (~32 MB float64).
 _CHUNK_ELEMENTS = 1 << 22
 
@@ -106,6 +121,59 @@ def shortest_path_table(graph) -> np.ndarray:
             f"{type(graph).__name__} (a dense array is read as a table, not a graph)"
         )
     return csgraph.dijkstra(sp.csr_matrix(graph), directed=False)
+
+
+def _fmt_bytes(b: float) -> str:
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if b < 1024 or unit == "PiB":
+            return f"{b:.0f} {unit}" if unit == "B" else f"{b:.1f} {unit}"
+        b /= 1024
+    return f"{b:.1f} PiB"  # pragma: no cover
+
+
+def _fmt_seconds(t: float) -> str:
+    if t < 120:
+        return f"{t:.0f} s"
+    if t < 7200:
+        return f"{t / 60:.0f} min"
+    if t < 2 * 86400:
+        return f"{t / 3600:.1f} h"
+    return f"{t / 86400:.0f} days"
+
+
+def _dijkstra_rows(graph, sources: np.ndarray, *, progress=None, time_limit: float,
+                   what: str, advice: str):
+    """Yield ``(start, rows)`` chunks of Dijkstra rows from ``sources``, in order.
+
+    The first row is timed alone; when the estimate for all rows exceeds ``time_limit``
+    a :class:`ScenarioError` naming ``what`` and ``advice`` is raised before the rest.
+    Chunks then aim at :data:`_ROW_CHUNK_SECONDS` each, within ``_CHUNK_ELEMENTS``.
+    """
+    g = sp.csr_matrix(graph)
+    n = g.shape[0]
+    k = len(sources)
+    cap = max(1, _CHUNK_ELEMENTS // max(n, 1))
+    done, size = 0, 1
+    if progress is not None:
+        progress(0, k, phase="leaders")
+    while done < k:
+        t0 = time.perf_counter()
+        idx = sources[done : done + size]
+        rows = np.atleast_2d(csgraph.dijkstra(g, directed=False, indices=idx))
+        per_row = max((time.perf_counter() - t0) / len(idx), 1e-9)
+        if done == 0:
+            estimate = per_row * k
+            if estimate > time_limit:
+                raise ScenarioError(
+                    f"{what} needs {k:,} Dijkstra runs on N = {n:,} robots, about "
+                    f"{_fmt_seconds(estimate)} here ({per_row:.2g} s each), over the "
+                    f"{_fmt_seconds(time_limit)} limit: {advice}"
+                )
+        yield done, rows
+        done += len(idx)
+        size = int(min(cap, max(1, _ROW_CHUNK_SECONDS / per_row)))
+        if progress is not None:
+            progress(done, k, phase="leaders")
 
 
 def _assign(table: np.ndarray, subsets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -276,6 +344,46 @@ def _as_table(graph_or_table) -> np.ndarray:
     return t
 
 
+def _check_graph(graph) -> None:
+    """The checks :func:`_as_table` makes on a graph, without computing the table."""
+    if graph.ndim != 2 or graph.shape[0] != graph.shape[1]:
+        raise ScenarioError(f"the graph must be a square (N, N) matrix, got shape {graph.shape}")
+    if graph.shape[0] == 0:
+        raise ScenarioError("no robots: the graph or table is empty")
+    n_comp, labels = csgraph.connected_components(sp.csr_matrix(graph), directed=False)
+    if n_comp > 1:
+        j = int(np.flatnonzero(labels != labels[0])[0])
+        raise DisconnectedGraphError(
+            f"the sensing graph is not connected ({n_comp} components; e.g. no path from "
+            f"robot 0 to robot {j}); Algorithm 3 needs a connected A(0)"
+        )
+
+
+def _eccentricity(graph, table, pool, low, high, max_dist, progress, time_limit, what, advice):
+    """``M = 1``: the candidate of smallest eccentricity (Eq. 9 with one leader).
+
+    The same answer, ties and count as :func:`_brute_force` with ``M = 1`` (every robot
+    is in the one group, so Eq. 10 is settled by the cheap checks), with memory
+    ``O(chunk N)``: each Dijkstra row is reduced to its maximum as soon as it is made.
+    """
+    n = graph.shape[0] if table is None else table.shape[0]
+    if table is None:
+        ecc = np.empty(len(pool))
+        for at, rows in _dijkstra_rows(graph, pool, progress=progress, time_limit=time_limit,
+                                       what=what, advice=advice):
+            ecc[at : at + len(rows)] = rows.max(axis=1)
+    else:
+        ecc = table[pool].max(axis=1)
+    feasible = np.ones(len(pool), dtype=bool) if max_dist is None else ecc <= max_dist
+    if not feasible.any():
+        raise InfeasibleLeadersError(
+            _infeasible_message(n, 1, len(pool), low, high, max_dist, float(ecc.min()))
+        )
+    best = float(ecc[feasible].min())
+    hits = np.flatnonzero(feasible & (ecc == best))
+    return pool[hits[:1]], best, np.array([n]), len(hits), len(pool)
+
+
 def _check_int(name: str, value, low: int) -> int:
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise ScenarioError(f"{name} must be an integer, got {value!r}")
@@ -348,9 +456,10 @@ def _evaluate(table, subsets, low, high, max_dist):
     return cost, sizes, eq10, eq11
 
 
-def _brute_force(table, pool, m, low, high, max_dist, chunk_size):
+def _brute_force(table, pool, m, low, high, max_dist, chunk_size, progress=None):
     n = table.shape[0]
     rows = _chunk_rows(chunk_size, n)
+    total = math.comb(len(pool), m)
     combos = itertools.combinations(pool.tolist(), m)
     best_cost = math.inf
     best = None
@@ -365,6 +474,8 @@ def _brute_force(table, pool, m, low, high, max_dist, chunk_size):
             break
         subsets = flat.reshape(-1, m)
         evaluated += len(subsets)
+        if progress is not None:
+            progress(evaluated, total, phase="leaders")
         cost, sizes, eq10, eq11 = _evaluate(table, subsets, low, high, max_dist)
         min_cost = min(min_cost, float(cost.min()))
         feasible = eq10 & eq11
@@ -555,11 +666,23 @@ def _pack_bits(mask: np.ndarray) -> np.ndarray:
     return np.packbits(padded, axis=1).view(np.uint64)
 
 
-def _exact(table, pool, m, low, high, max_dist, chunk_size):
+def _exact(table, pool, m, low, high, max_dist, chunk_size, progress=None):
     n = table.shape[0]
     search = _CoverSearch(table, pool, m, low, high, max_dist, chunk_size)
     dist = table[pool]
     radii = np.unique(dist)
+    if progress is not None:  # one tick per radius searched; the total is an estimate
+        plan = [0, int(np.ceil(np.log2(max(len(radii), 2)))) + 2]
+        inner = search.run
+
+        def run_counted(*args, **kwargs):
+            out = inner(*args, **kwargs)
+            plan[0] += 1
+            plan[1] = max(plan[1], plan[0] + 1)
+            progress(plan[0], plan[1], phase="leaders")
+            return out
+
+        search.run = run_counted
     # Every robot needs a candidate within r: a lower bound on any cost.
     lo = int(np.searchsorted(radii, dist.min(axis=0).max()))
     hi = len(radii) - 1  # at the largest radius every subset covers
@@ -626,6 +749,8 @@ def select_leaders(
     method: str = "auto",
     chunk_size: int = 65536,
     progress=None,
+    time_limit: float | None = None,
+    memory_limit: float | None = None,
 ) -> LeaderSelection:
     """Choose ``M`` leaders minimizing Eq. (9) under Eq. (10)-(11): Algorithm 3.
 
@@ -645,13 +770,21 @@ def select_leaders(
     candidates : sequence of int, optional
         The pool ``V_pl``; all robots by default.  Order does not matter: subsets are
         formed over the sorted pool.
-    method : {"auto", "brute_force", "exact"}
+    method : {"auto", "brute_force", "exact", "eccentricity"}
         ``"brute_force"`` is the paper's Algorithm 3; ``"exact"`` a branch-and-bound
-        search with the same result; ``"auto"`` uses brute force when
-        ``C(len(candidates), m) <= 200_000``.
+        search with the same result; ``"eccentricity"`` (``M = 1``) the graph center from
+        Dijkstra rows in chunks, without the ``N x N`` table, with the same result;
+        ``"auto"`` takes ``eccentricity`` for ``M = 1``, else brute force when
+        ``C(len(candidates), m) <= 200_000``, else ``exact``.
     chunk_size : int
         Most subsets evaluated in one vectorized chunk; also capped so one ``(S, N)`` work
         array stays near 32 MB.
+    progress : callable, optional
+        ``progress(done, total, phase="leaders")`` while the Dijkstra rows are computed.
+    time_limit, memory_limit : float, optional
+        Seconds the Dijkstra rows may be estimated to take (from the first row, timed)
+        and bytes the ``N x N`` table may take; ``None``: :data:`TIME_LIMIT` and
+        :data:`TABLE_MEMORY_LIMIT`.  Beyond them the selection is refused up front.
 
     Returns
     -------
@@ -663,7 +796,9 @@ def select_leaders(
     Raises
     ------
     ScenarioError
-        Bad arguments (``m`` out of range, unknown method, bad candidates or table).
+        Bad arguments (``m`` out of range, unknown method, bad candidates or table), or
+        a selection too large for the time or memory limits (the message says which and
+        what to do instead).
     DisconnectedGraphError
         The graph is not connected (the table has ``inf`` entries).
     InfeasibleLeadersError
@@ -691,8 +826,14 @@ def select_leaders(
         raise ScenarioError(f"unknown method '{method}'{did_you_mean(method, METHODS)}; "
                             f"choose one of {', '.join(METHODS)}")
     chunk_size = _check_int("chunk_size", chunk_size, 1)
-    table = _as_table(graph_or_table)
-    n = table.shape[0]
+    graph = graph_or_table if sp.issparse(graph_or_table) else None
+    if graph is not None:
+        _check_graph(graph)
+        table = None
+        n = graph.shape[0]
+    else:
+        table = _as_table(graph_or_table)
+        n = table.shape[0]
     if candidates is None:
         pool = np.arange(n, dtype=np.intp)
     else:
@@ -715,11 +856,39 @@ def select_leaders(
     if reason is not None:
         raise InfeasibleLeadersError(reason)
     if method == "auto":
-        method = "brute_force" if math.comb(len(pool), m) <= AUTO_BRUTE_FORCE_LIMIT else "exact"
-    solve = _brute_force if method == "brute_force" else _exact
-    leaders, cost, sizes, ties, evaluated = solve(
-        table, pool, m, low, high, max_tree_distance, chunk_size
-    )
+        if m == 1:
+            method = "eccentricity"
+        else:
+            method = "brute_force" if math.comb(len(pool), m) <= AUTO_BRUTE_FORCE_LIMIT else "exact"
+    if method == "eccentricity" and m != 1:
+        raise ScenarioError(f"method 'eccentricity' chooses one leader (M = 1), not M = {m}")
+    limit = TIME_LIMIT if time_limit is None else float(time_limit)
+    what = f"Algorithm 3 ({method}) for M = {m}"
+    if method == "eccentricity":
+        leaders, cost, sizes, ties, evaluated = _eccentricity(
+            graph, table, pool, low, high, max_tree_distance, progress, limit,
+            what, "give leaders.ids, restrict leaders.candidates or use selection: random",
+        )
+    else:
+        if table is None:
+            mem = TABLE_MEMORY_LIMIT if memory_limit is None else float(memory_limit)
+            need = 8.0 * n * n
+            advice = "give leaders.ids or use selection: random"
+            if need > mem:
+                raise ScenarioError(
+                    f"{what} needs the {n:,} x {n:,} shortest-path table T_b "
+                    f"({_fmt_bytes(need)}), more than the {_fmt_bytes(mem)} allowed: {advice}"
+                    + (" (or leaders.count: 1, which needs no table)" if m > 1 else "")
+                )
+            table = np.empty((n, n))
+            for at, rows in _dijkstra_rows(graph, np.arange(n, dtype=np.intp),
+                                           progress=progress, time_limit=limit, what=what,
+                                           advice=advice):
+                table[at : at + len(rows)] = rows
+        solve = _brute_force if method == "brute_force" else _exact
+        leaders, cost, sizes, ties, evaluated = solve(
+            table, pool, m, low, high, max_tree_distance, chunk_size, progress
+        )
     return LeaderSelection(
         leaders=tuple(int(x) for x in leaders),
         cost=float(cost),

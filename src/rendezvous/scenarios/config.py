@@ -189,13 +189,16 @@ class LeadersConfig(_Strict):
 
     ``selection``: ``optimal`` (Algorithm 3, Eq. 9-12, with ``min_group_size`` ``L_m``,
     ``max_group_size`` ``U_m``, ``max_tree_distance`` ``T_D``), ``random`` (uniform
-    M-subset, seeded).
+    M-subset, seeded).  ``method`` of ``optimal``: ``auto`` (``eccentricity`` for M = 1,
+    else ``brute_force`` or ``exact`` by the number of subsets); all give the same
+    leaders; a selection too large for the time or memory limits is refused up front
+    (:mod:`rendezvous.leaders`).
     """
 
     ids: list[int] | None = None
     count: int | None = Field(None, ge=1)
     selection: Literal["optimal", "random"] = "optimal"
-    method: Literal["auto", "brute_force", "exact"] = "auto"
+    method: Literal["auto", "brute_force", "exact", "eccentricity"] = "auto"
     min_group_size: int = Field(1, ge=1)
     max_group_size: int | None = Field(None, ge=1)
     max_tree_distance: float | None = Field(None, gt=0.0)
