@@ -6,19 +6,49 @@ Run from the repository root::
     python benchmarks/bench_sweep.py --both     # also leaders.selection=optimal,random
 
 Each timing writes a fresh sweep folder (figures off) and checks that the tables of every
-job count are byte-identical.  Target: under 10 s with 2 jobs on a 2-core machine.
+job count are byte-identical.  It prints the machine (CPU model, cores, load average
+before and after: other work on the machine slows every figure), the wall time of each
+sweep, and the figures that carry from machine to machine better than seconds do: the
+speed-up of 2 jobs over 1, and the sweep's time over the sum of its trials' own times
+(the overhead of processes, files and tables).
 """
 
 from __future__ import annotations
 
+import os
+import platform
 import sys
 import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
+from rendezvous import __version__
 from rendezvous.sweep import run_sweep
 
 TRIALS = 50
+
+
+def machine() -> str:
+    model = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return (f"{model}, {cores} cores available; Python {platform.python_version()}, "
+            f"numpy {np.__version__}, rendezvous {__version__}")
+
+
+def load() -> str:
+    try:
+        return "load average %.2f %.2f %.2f" % os.getloadavg()
+    except OSError:  # pragma: no cover - not on Linux/macOS
+        return "load average unknown"
 
 
 def timed(sets, jobs, root):
@@ -28,24 +58,38 @@ def timed(sets, jobs, root):
     return time.perf_counter() - t0, res, (out / "results.csv").read_bytes()
 
 
+def trial_seconds(out: Path) -> float:
+    """The sum of the trials' own wall times (each measured inside its process)."""
+    import json
+
+    return sum(json.loads(p.read_text())["wall_time"] for p in (out / "trials").glob("*.json"))
+
+
 def main() -> int:
     cases = [[]]
     if "--both" in sys.argv:
         cases.append(["leaders.selection=optimal,random"])
+    print(machine())
+    print(f"before: {load()}")
     ok = True
     with tempfile.TemporaryDirectory() as root:
         for sets in cases:
             label = " ".join(f"--set {s}" for s in sets) or "(optimal leaders)"
-            tables = []
+            tables, secs = [], []
             for jobs in (1, 2):
-                secs, res, table = timed(sets, jobs, root)
+                s, res, table = timed(sets, jobs, root)
                 tables.append(table)
+                secs.append(s)
                 steps = sum(r["steps"] for r in res.rows if r["status"] == "ok")
-                print(f"scenario5 {TRIALS} trials {label:<40} jobs={jobs}: {secs:6.2f} s "
-                      f"({len(res.rows)} runs, {steps:,} steps, {steps / secs:,.0f} steps/s)")
+                own = trial_seconds(Path(root) / f"sweep-{len(sets)}-{jobs}")
+                print(f"scenario5 {TRIALS} trials {label:<40} jobs={jobs}: {s:6.2f} s "
+                      f"({len(res.rows)} runs, {steps:,} steps, {steps / s:,.0f} steps/s; "
+                      f"wall x jobs / sum of trial times = {s * jobs / own:.2f})")
             same = tables[0] == tables[1]
             ok &= same
-            print(f"  tables identical with 1 and 2 jobs: {'yes' if same else 'NO'}")
+            print(f"  speed-up of 2 jobs over 1: {secs[0] / secs[1]:.2f}x; "
+                  f"tables identical with 1 and 2 jobs: {'yes' if same else 'NO'}")
+    print(f"after: {load()}")
     return 0 if ok else 1
 
 

@@ -272,8 +272,9 @@ def compare(
         if out_dir is not None:
             result.save(out_dir)
         out.print(result.format_table(), highlight=False, soft_wrap=True, markup=False)
-        runs = len(result.runs)
-        out.print(f"{runs} runs in {result.wall_time:.1f} s", highlight=False)
+        from .tables import plural
+
+        out.print(f"{plural(len(result.runs), 'run')} in {result.wall_time:.1f} s", highlight=False)
         if out_dir is not None:
             out.print(f"results written to {out_dir}/", highlight=False)
 
@@ -330,7 +331,7 @@ def sweep(
     import shlex
 
     from .sweep import SweepInterrupted, run_sweep, summary_line
-    from .sweep.report import plural
+    from .tables import plural
 
     with user_errors():
         folder = out_dir if out_dir is not None else Path("sweeps") / Path(scenario).stem

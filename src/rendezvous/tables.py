@@ -33,7 +33,7 @@ import yaml
 
 from .io import atomic_write_text
 
-__all__ = ["mean_std", "csv_text", "write_csv", "paper_tables", "table_i",
+__all__ = ["mean_std", "plural", "csv_text", "write_csv", "paper_tables", "table_i",
            "table_i_reference", "table_iii_reference", "PAPER_TABLES_FILE"]
 
 #: the data file's name inside the package (``rendezvous/data/``)
@@ -68,6 +68,17 @@ def mean_std(values: Iterable[float | None]) -> tuple[float | None, float | None
     if v.size == 0:
         return None, None
     return float(v.mean()), (float(v.std(ddof=1)) if v.size > 1 else None)
+
+
+def plural(n: int, word: str, words: str | None = None) -> str:
+    """``"1 trial"``, ``"2 trials"``.
+
+    Examples
+    --------
+    >>> plural(1, "trial"), plural(0, "trial"), plural(3, "run")
+    ('1 trial', '0 trials', '3 runs')
+    """
+    return f"{n} {word if n == 1 else (words or word + 's')}"
 
 
 # ------------------------------------------------------------------------ CSV --

@@ -27,7 +27,7 @@ import numpy as np
 
 from .. import __version__
 from ..io import atomic_write_bytes, atomic_write_text
-from ..tables import mean_std, paper_tables, table_iii_reference, write_csv
+from ..tables import mean_std, plural, paper_tables, table_iii_reference, write_csv
 from .grid import SweepSpec
 from .trial import FAULT_KEYS, TRIAL_KEYS
 
@@ -42,17 +42,6 @@ _REF_KEYS = ("d_sum_mean", "d_sum_std", "k_stop_mean", "k_stop_std")
 _FAULT_COLUMNS = {"n_orphans": "orphans", "n_final_orphans": "final orphans",
                   "counted_robots": "counted robots", "algorithm1_reruns": "Algorithm 1 re-runs",
                   "n_regenerations": "regenerations"}
-
-
-def plural(n: int, word: str, words: str | None = None) -> str:
-    """``"1 trial"``, ``"2 trials"``.
-
-    Examples
-    --------
-    >>> plural(1, "trial"), plural(0, "trial"), plural(3, "point")
-    ('1 trial', '0 trials', '3 points')
-    """
-    return f"{n} {word if n == 1 else (words or word + 's')}"
 
 
 def table_rows(records: list[dict], grid_keys: list[str]) -> list[dict]:
