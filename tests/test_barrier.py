@@ -288,3 +288,19 @@ def test_overlapping_pair_beyond_the_speed_limit_is_infeasible(solver):
     # 1 mm apart: separating needs 3.2 m/s relative speed, above 2 x 0.2 m/s
     out = bc.filter(np.array([[0.0, 0.0], [0.001, 0.0]]), np.full((2, 2), 0.1))
     assert np.array_equal(out, np.zeros((2, 2))) and bc.infeasible_steps == 1
+
+
+def test_sparse_and_dense_constraint_builds_agree():
+    rng = np.random.default_rng(8)
+    x, _ = random_instance(rng, 15)
+    bc = BarrierCertificate()
+    dense = bc.constraints(x)
+    sparse = bc.constraints(x, sparse=True)
+    assert np.array_equal(sparse[2].toarray(), dense[2])
+    for a, b in zip(dense[:2] + dense[3:], sparse[:2] + sparse[3:]):
+        assert np.array_equal(a, b)
+
+
+def test_non_finite_input_is_refused():
+    with pytest.raises(ValueError, match="non-finite"):
+        BarrierCertificate().filter(np.zeros((2, 2)) + [[0, 0], [1, 0]], np.full((2, 2), np.nan))

@@ -67,6 +67,7 @@ ARENA = (-1.6, 1.6, -1.0, 1.0)
 #: ``benchmarks/bench_barrier.py``); the others through ``qpsolvers`` (extra ``qp``).
 SOLVERS = ("daqp", "quadprog", "osqp", "clarabel", "proxqp", "piqp", "cvxopt")
 
+_SPARSE = ("osqp", "clarabel", "piqp")  # back ends given CSC matrices
 _COS8 = math.cos(math.pi / 8)
 _S2 = 1.0 / math.sqrt(2.0)
 _DENSE_PAIRS_MAX_N = 256  # above this the candidate pairs come from a k-d tree
@@ -217,7 +218,9 @@ class BarrierCertificate:
         Factor on ``gain`` for the walls (the testbed's 0.4).
     solver : str
         QP back end, one of :data:`SOLVERS`; ``daqp`` (default) is called directly, the
-        others through ``qpsolvers``.
+        others through ``qpsolvers`` (extra ``qp``).  DAQP works on a dense matrix and is
+        the fastest measured up to about 50 robots; for larger jammed swarms ``piqp`` or
+        ``clarabel`` (sparse) are faster, at their default accuracy of about 1e-5.
     prune : bool
         Leave out pairs beyond :func:`pair_cutoff` (exact; default ``True``).
 
@@ -274,6 +277,7 @@ class BarrierCertificate:
         self.cutoff = pair_cutoff(self.safety_radius, self.gain, self.magnitude_limit) \
             if self.prune else math.inf
         self._solve = _daqp_solve if solver == "daqp" else _qpsolvers_solve(solver)
+        self._sparse = solver in _SPARSE
         self._triu: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self.infeasible_steps = 0
         self.solved_steps = 0
@@ -301,11 +305,12 @@ class BarrierCertificate:
         keep = np.einsum("ij,ij->i", d, d) < self.cutoff * self.cutoff
         return i[keep], j[keep]
 
-    def constraints(self, x: np.ndarray):
+    def constraints(self, x: np.ndarray, sparse: bool = False):
         """The reduced QP: bounds ``lo <= z <= hi`` and rows ``bl <= A z <= bu``.
 
-        ``z = u.ravel()``.  Returns ``(lo, hi, A, bl, bu)`` with ``A`` dense, rows: the
-        kept pairs, then the two diagonal octagon directions of each robot.
+        ``z = u.ravel()``.  Returns ``(lo, hi, A, bl, bu)``; rows of ``A``: the kept
+        pairs, then the two diagonal octagon directions of each robot.  ``A`` is a dense
+        array, or a CSR matrix with ``sparse=True`` (for the sparse back ends and large N).
         """
         n = x.shape[0]
         nv = 2 * n
@@ -327,27 +332,34 @@ class BarrierCertificate:
         i, j = self.pairs(x)
         p = i.size
         m = p + (nv if self.magnitude_limit is not None else 0)
-        A = np.zeros((m, nv))
         bl = np.full(m, -inf)
         bu = np.empty(m)
+        # the non-zeros as (row, column, value) blocks, four per row
+        k = np.arange(p)
+        d = x[i] - x[j]
+        rows = [k, k, k, k]
+        cols = [2 * i, 2 * i + 1, 2 * j, 2 * j + 1]
+        vals = [-2.0 * d[:, 0], -2.0 * d[:, 1], 2.0 * d[:, 0], 2.0 * d[:, 1]]
         if p:
-            d = x[i] - x[j]
-            k = np.arange(p)
-            A[k, 2 * i] = -2.0 * d[:, 0]
-            A[k, 2 * i + 1] = -2.0 * d[:, 1]
-            A[k, 2 * j] = 2.0 * d[:, 0]
-            A[k, 2 * j + 1] = 2.0 * d[:, 1]
             hij = np.einsum("ij,ij->i", d, d) - self.safety_radius**2
             bu[:p] = self.gain * hij**3
         if self.magnitude_limit is not None:
             r = p + 2 * np.arange(n)
             c = 2 * np.arange(n)
-            A[r, c] = _S2          # ( ux + uy) / sqrt 2
-            A[r, c + 1] = _S2
-            A[r + 1, c] = -_S2     # (-ux + uy) / sqrt 2
-            A[r + 1, c + 1] = _S2
+            ones = np.full(n, _S2)
+            rows += [r, r, r + 1, r + 1]   # ( ux + uy) / sqrt 2, (-ux + uy) / sqrt 2
+            cols += [c, c + 1, c, c + 1]
+            vals += [ones, ones, -ones, ones]
             bu[p:] = mc
             bl[p:] = -mc
+        rows, cols, vals = np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
+        if sparse:
+            import scipy.sparse as sp
+
+            A = sp.csr_matrix((vals, (rows, cols)), shape=(m, nv))
+        else:
+            A = np.zeros((m, nv))
+            A[rows, cols] = vals
         return lo, hi, A, bl, bu
 
     def filter(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -370,8 +382,10 @@ class BarrierCertificate:
         u = np.asarray(u, dtype=float)
         if x.ndim != 2 or x.shape[1] != 2 or u.shape != x.shape:
             raise ValueError(f"x and u must both be (N, 2), got {x.shape} and {u.shape}")
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(u))):
+            raise ValueError("barrier certificate: non-finite positions or velocities")
         n = x.shape[0]
-        lo, hi, A, bl, bu = self.constraints(x)
+        lo, hi, A, bl, bu = self.constraints(x, sparse=self._sparse)
         z0 = u.ravel()
         if (np.all(lo <= z0) and np.all(z0 <= hi)
                 and (A.shape[0] == 0 or np.all(bl <= (Az := A @ z0)) and np.all(Az <= bu))):
@@ -428,16 +442,16 @@ def _qpsolvers_solve(name: str):
     def solve(z0, lo, hi, A, bl, bu):
         nv = z0.size
         lower_rows = np.isfinite(bl)
-        G = np.vstack([A, -A[lower_rows]])
-        h = np.concatenate([bu, -bl[lower_rows]])
-        P = np.eye(nv)
-        kw = {}
-        if name in ("osqp", "clarabel", "piqp"):
+        if name in _SPARSE:
             import scipy.sparse as sp
 
-            P, G = sp.csc_matrix(P), sp.csc_matrix(G)
-        if name == "osqp":
-            kw = dict(eps_abs=1e-9, eps_rel=1e-9, polish=True, max_iter=20000)
+            G = sp.vstack([A, -A[lower_rows]], format="csc")
+            P = sp.identity(nv, format="csc")
+        else:
+            G = np.vstack([A, -A[lower_rows]])
+            P = np.eye(nv)
+        h = np.concatenate([bu, -bl[lower_rows]])
+        kw = dict(eps_abs=1e-9, eps_rel=1e-9, polish=True, max_iter=20000) if name == "osqp" else {}
         lb = np.where(np.isfinite(lo), lo, -1e20)
         ub = np.where(np.isfinite(hi), hi, 1e20)
         try:
