@@ -18,7 +18,7 @@ import signal
 import socket
 from collections.abc import Callable
 
-from ..errors import RendezvousError, did_you_mean, ScenarioError
+from ..errors import RendezvousError, ScenarioError, did_you_mean
 from .trial import run_task
 
 __all__ = ["BACKENDS", "ClusterError", "run_tasks", "check_backend", "CONNECT_TIMEOUT"]
@@ -161,7 +161,9 @@ def _ray(tasks, jobs, on_done, address=None):
     ray = require("ray", "ray")
     if not ray.is_initialized():
         if address:
-            probe(address, "Ray", default_port=6379)
+            # the GCS port of a head node, or the Ray Client server's port (ray://)
+            probe(address, "Ray",
+                  default_port=10001 if address.startswith("ray://") else 6379)
             ray.init(address=address, log_to_driver=False)
         else:
             ray.init(num_cpus=jobs, include_dashboard=False, log_to_driver=False)
