@@ -264,3 +264,16 @@ def test_implausible_values_warn_once_each():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         setup(tiny_scenario())  # the paper's values: no warning
+
+
+@pytest.mark.parametrize("over, needle", [
+    ({"dt": 0}, "dt: Input should be greater than 0"),
+    ({"k_max": 0}, "k_max: Input should be greater than or equal to 1"),
+    ({"events": [{"t": 3000, "kind": "comm_fault", "robot": 1}]}, "beyond k_max = 3000"),
+    ({"herding": {"goals": [[5.0, 0.0]], "start": 1}}, "herding.goals[0] [5.0, 0.0] is outside the arena"),
+    ({"leaders": {"count": 2, "min_group_size": 3}}, "M * min_group_size = 2 * 3 = 6 > N = 4"),
+    ({"leaders": {"count": 2, "max_group_size": 1}}, "M * max_group_size = 2 * 1 = 2 < N = 4"),
+])
+def test_the_other_ranges_of_the_model_are_refused(over, needle):
+    exc = InfeasibleLeadersError if "group_size" in str(over) else ScenarioError
+    assert needle in _err(tiny_scenario(**over), exc)

@@ -263,7 +263,7 @@ def compare(
 
     with user_errors():
         _prepare_out(out_dir, "compare")
-        progress = DelayedProgress("compare", enabled=not no_progress)
+        progress = DelayedProgress("compare", enabled=not no_progress, main="runs")
         try:
             result = compare_api(scenario, algorithms=algorithms, deployments=deployments,
                                  seed=seed, progress=progress)
