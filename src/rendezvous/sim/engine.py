@@ -42,10 +42,11 @@ import scipy.sparse as sp
 
 from ..controllers.base import Controller, Observation, Problem, row_norm, saturate
 from ..dynamics import Dynamics, SingleIntegrator
-from ..grouping import Forest, elect_leader, regenerate_groups
+from ..grouping import Forest
 from ..metrics import connectivity_at
 from ..sensing import Frames, SensingModel, make_sensor
 from .events import EventSchedule, Herding, wander_velocity
+from .faults import EngineEventState
 from .log import RunLog
 
 __all__ = ["Simulation", "StepInfo", "LIVE_CONNECTIVITY_LIMIT"]
@@ -461,17 +462,13 @@ class Simulation:
         d.pop("seed", None)
         return d
 
-    def _group_of(self, leader: int) -> int:
-        hit = np.flatnonzero(self.leaders_now == leader)
-        return int(hit[0]) if hit.size else -1
-
     def _apply_events(self, k: int) -> None:
         """Apply every event acting from step ``k`` (a loop over events, not robots)."""
         self._event_ptr += 1
         steps = self._event_steps
         self._next_event = int(steps[self._event_ptr]) if self._event_ptr < steps.size else -1
         before = (self.root.copy(), self.parent.copy())
-        state = _EventState(self, k)
+        state = EngineEventState(self, k)
         causes = []
         for ev in self.events.at(k):
             if not ev.apply(state, k):
@@ -480,85 +477,8 @@ class Simulation:
                 causes.append(ev.index)
             self.log.events.append(ev.to_dict())
         if causes:
-            self._regenerate(k, state.affected, causes, before)
+            state.regenerate(causes, before)
         self._refresh_masks()
-
-    def _deactivate(self, r: int, k: int, affected: set) -> None:
-        lead = int(self.root[r])
-        self.home_group[r] = self._group_of(lead) if lead >= 0 else -1
-        self.active[r] = False
-        if self.is_leader[r]:
-            self._leader_lost(r, k, affected)
-        elif lead >= 0:
-            affected.add(lead)
-
-    def _leader_lost(self, r: int, k: int, affected: set) -> None:
-        """A faulty leader: elect by Eq. (9) inside the group, or merge (policy)."""
-        m = self._group_of(r)
-        policy = self.events.leader_policy
-        members = np.flatnonzero((self.root == r) & self.active)
-        members = members[members != r]
-        new = -1
-        if policy == "elect" and members.size:
-            new = elect_leader(self._current_graph(), members)  # r is already out
-        is_leader = self.is_leader.copy()
-        is_leader[r] = False
-        self.root = self.root.copy()
-        if new >= 0:
-            is_leader[new] = True
-            self.root[members] = new
-            affected.add(new)
-        else:
-            self.root[members] = -1  # members re-grouped by Eq. (2) (R18)
-        self.root[r] = -1
-        self.is_leader = is_leader
-        self.leaders_now = self.leaders_now.copy()
-        self.leaders_now[m] = new
-        self.log.leader_changes.append(
-            {"step": k, "group": m, "old_leader": r, "new_leader": None if new < 0 else new,
-             "policy": policy}
-        )
-
-    def _regenerate(self, k: int, affected: set, causes: list, before) -> None:
-        """Topology changed: Algorithm 1 again, then the affected trees (R12, R18)."""
-        graph = self._current_graph()
-        a1 = self._run_algorithm1(graph) if self.use_algorithm1 else None
-        leaders = self.leaders_now[self.leaders_now >= 0]
-        old_root, old_parent = before
-        forest, regrouped = regenerate_groups(graph, leaders, self.root, self.parent,
-                                              self.active, affected)
-        root, parent = forest.root, forest.parent
-        log = self.log
-        changed = np.flatnonzero(parent != old_parent)
-        if changed.size:
-            log.regen_log.append((k, changed, old_parent[changed], parent[changed]))
-        moved = np.flatnonzero(root != old_root)
-        if moved.size:
-            log.regroup_log.append((k, moved, old_root[moved], root[moved]))
-        self.root = root
-        self.parent = parent
-        orphans = np.flatnonzero(self.active & ~self.is_leader & (root < 0))
-        since = log.orphan_open
-        for u in orphans.tolist():  # bookkeeping over the (few) orphans
-            since.setdefault(u, k)
-        for u in list(since):
-            if u not in set(orphans.tolist()):
-                log.orphan_intervals.append(
-                    {"robot": u, "from_step": since.pop(u), "to_step": k}
-                )
-        log.membership.append((k, root.copy(), self.leaders_now.copy()))
-        recv = np.unique(root[regrouped & (root >= 0)])
-        log.regenerations.append({
-            "step": k,
-            "events": list(causes),
-            "regenerated_groups": sorted(set(int(x) for x in affected if x in set(leaders.tolist()))
-                                         | set(int(x) for x in recv)),
-            "parents_changed": int(changed.size),
-            "regrouped": np.flatnonzero(regrouped & (root >= 0)).tolist(),
-            "orphans": orphans.tolist(),
-            "leaders": [int(x) for x in self.leaders_now],
-            "algorithm1": a1,
-        })
 
     def step(self) -> StepInfo:
         """Advance one step ``k -> k + 1`` (Gymnasium-style terminated / truncated)."""
@@ -643,66 +563,3 @@ class Simulation:
         return RunResult.from_log(log, wall_time=wall, config=config, seed=seed,
                                   progress=progress)
 
-
-class _EventState:
-    """The narrow view of the engine an event acts through at step ``k``
-    (:class:`rendezvous.sim.events.EventState`); collects the groups whose trees the
-    step's events touched (R12)."""
-
-    __slots__ = ("sim", "k", "affected")
-
-    def __init__(self, sim: Simulation, k: int):
-        self.sim = sim
-        self.k = k
-        self.affected: set[int] = set()
-
-    def is_active(self, robot: int) -> bool:
-        return bool(self.sim.active[robot])
-
-    def is_disconnected(self, robot: int) -> bool:
-        return bool(self.sim.comm_down[robot])
-
-    def remove_robot(self, robot: int) -> None:
-        self.sim._deactivate(robot, self.k, self.affected)
-
-    def set_wandering(self, robot: int, t: int, omega, phase) -> None:
-        sim = self.sim
-        sim.mobile[robot] = True
-        sim._mobile_idx = np.append(sim._mobile_idx, robot).astype(np.intp)
-        sim._mobile_t = np.append(sim._mobile_t, float(t))
-        sim._mobile_omega = np.vstack([sim._mobile_omega, omega])
-        sim._mobile_phase = np.vstack([sim._mobile_phase, phase])
-
-    def set_disconnected(self, robot: int) -> None:
-        self.sim.comm_down[robot] = True
-
-    def readmit_robot(self, robot: int) -> None:
-        sim = self.sim
-        sim.comm_down[robot] = False
-        sim.active[robot] = True
-        m = sim.home_group[robot]
-        lead = int(sim.leaders_now[m]) if m >= 0 else -1
-        sim.root[robot] = lead
-        if lead >= 0:
-            self.affected.add(lead)
-
-    def set_link(self, i: int, j: int, up: bool) -> None:
-        sim = self.sim
-        if up:
-            sim.failed_links.discard((i, j))
-        else:
-            sim.failed_links.add((i, j))
-        sim.sensor.failed_links = (
-            np.array(sorted(sim.failed_links), dtype=np.intp).reshape(-1, 2)
-            if sim.failed_links else None
-        )
-        if sim.root[i] >= 0 and sim.root[i] == sim.root[j]:
-            self.affected.add(int(sim.root[i]))
-
-    def start_herding(self, leaders) -> None:
-        sim = self.sim
-        lead0 = sim.forest.leaders.tolist()
-        groups = (sim.herding.groups if leaders is None
-                  else np.array([lead0.index(x) for x in leaders]))
-        sim.herding_on[groups] = True
-        sim._herding_live = True
