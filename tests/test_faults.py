@@ -140,3 +140,23 @@ def test_connectivity_diagnostic_can_be_switched_off():
     assert r.group_connected is None
     assert r.to_dict()["group_graph_connected_every_step"] is None
     assert r.k_stop == rv.run("scenario2_m2", seed=0).k_stop
+
+
+@pytest.mark.parametrize("policy", ["merge", "elect"])
+def test_losing_every_leader_leaves_orphans_not_an_error(policy):
+    # the only leader fails: with merge there is no group to join, with elect its group
+    # elects one (a group is left); before the fix, merge stopped the run with
+    # "at least one leader is needed" (a ValueError from argmin before that)
+    data = tiny_scenario(k_max=3000, **{"faults.leader_policy": policy})
+    data["events"] = [{"t": 10, "kind": "comm_fault", "robot": 0, "label": "L"},
+                      {"t": 50, "kind": "reconnect", "robot_of": "L"}]
+    r = rv.run(data)
+    assert r.leader_changes[0]["old_leader"] == 0
+    if policy == "merge":
+        assert r.final_leaders == [-1] and r.leader_changes[0]["new_leader"] is None
+        assert sorted(r.final_orphans) == [0, 1, 2, 3]  # the old leader comes back leaderless
+        assert r.counted_robots == 0 and r.converged and r.k_stop == 51  # nothing left to gather
+        assert np.array_equal(r.trajectory[r.steps, 1:], r.trajectory[11, 1:])  # orphans stand still
+    else:
+        new = r.leader_changes[0]["new_leader"]
+        assert new in (1, 2, 3) and r.final_leaders == [new] and r.converged

@@ -158,9 +158,15 @@ class EngineEventState:
         a1 = sim._run_algorithm1(graph) if sim.use_algorithm1 else None
         leaders = sim.leaders_now[sim.leaders_now >= 0]
         old_root, old_parent = before
-        forest, regrouped = regenerate_groups(graph, leaders, sim.root, sim.parent,
-                                              sim.active, affected)
-        root, parent = forest.root, forest.parent
+        if leaders.size:
+            forest, regrouped = regenerate_groups(graph, leaders, sim.root, sim.parent,
+                                                  sim.active, affected)
+            root, parent = forest.root, forest.parent
+        else:  # every leader is lost: no group is left, every robot is an orphan (R18)
+            n = sim.q.shape[0]
+            root = np.full(n, -1, dtype=np.intp)
+            parent = np.full(n, -1, dtype=np.intp)
+            regrouped = np.zeros(n, dtype=bool)
         log = sim.log
         changed = np.flatnonzero(parent != old_parent)
         if changed.size:
