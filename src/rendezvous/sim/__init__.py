@@ -2,7 +2,8 @@
 
 :mod:`~rendezvous.sim.engine` (the step loop), :mod:`~rendezvous.sim.log` (the record the
 engine fills, from which a :class:`~rendezvous.results.RunResult` is built),
-:mod:`~rendezvous.sim.events` (one class per event kind, with its validation and effect).
+:mod:`~rendezvous.sim.events` (one class per event kind, with its validation and effect),
+:mod:`~rendezvous.sim.faults` (what events do to the engine's graph, trees and groups).
 """
 
 from .engine import Simulation, StepInfo
