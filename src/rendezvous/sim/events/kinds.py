@@ -57,6 +57,9 @@ __all__ = [
 
 
 # ------------------------------------------------------------------ robot events --
+_STATE_NAMES = {"mobility": "mobility", "comm": "communication"}
+
+
 @dataclass(frozen=True)
 class RobotEvent(Event):
     """An event on one robot: ``robot`` (an id), given as ``robot: id``, ``robot:
@@ -68,6 +71,8 @@ class RobotEvent(Event):
     reads = ("robot", "robot_of")
     # may this kind pick ``robot: random``?
     random_pick = True
+    # the fault state the event leaves its robot in (resolve's state machine)
+    fault_state = "fault"
 
     def details(self) -> dict:
         return {"robot": self.robot}
@@ -134,7 +139,7 @@ class RobotEvent(Event):
         if cur is not None:
             raise ScenarioError(
                 f"{where}: robot {robot} already has a "
-                f"{'mobility' if cur == 'mobility' else 'communication'} fault"
+                f"{_STATE_NAMES.get(cur, cur)} fault"
             )
         ctx.robot_state[robot] = cls.fault_state
 
