@@ -192,6 +192,15 @@ def test_the_log_record_holds_what_the_result_is_built_from():
     _same(RunResult.from_log(alone, wall_time=r.wall_time), r)
 
 
+def test_a_result_needs_a_finished_log():
+    sim = _tiny()
+    sim.step()
+    with pytest.raises(ValueError, match="call Simulation.finish"):
+        RunResult.from_log(sim.log)
+    r = RunResult.from_log(sim.finish())  # a result of the run so far
+    assert r.steps == 1 and not r.converged and not r.truncated
+
+
 def test_the_result_copies_the_log():
     sim = _tiny()
     r = sim.run()

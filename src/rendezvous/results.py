@@ -372,6 +372,8 @@ class RunResult:
         """
         from .sim.log import change_arrays
 
+        if log.final_positions is None:
+            raise ValueError("the run's log is not finished: call Simulation.finish() first")
         k_end = int(log.steps)
         traj = None if log.trajectory is None else log.trajectory[: k_end + 1].copy()
         hk, hr, ho, hn = change_arrays(log.handovers)
