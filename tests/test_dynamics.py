@@ -76,7 +76,7 @@ def test_lookahead_point_tracks_the_command_up_to_second_order():
     uni = Unicycle(headings=theta)
     q0 = rng.uniform(-1, 1, (n, 2))
     uni.reset(q0, None)
-    assert np.allclose(uni.points, q0, atol=1e-15)
+    assert np.array_equal(uni.points, q0)
     v = rng.normal(size=(n, 2))
     v *= 0.05 / np.linalg.norm(v, axis=1, keepdims=True)  # 0.05 m/s: no wheel saturates
     p_before = uni.points.copy()

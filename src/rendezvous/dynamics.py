@@ -440,10 +440,12 @@ class Unicycle:
                     f"unicycle headings: {self.headings.size} given for {n} robots"
                 )
             theta = np.broadcast_to(self.headings, (n,)).astype(float)
-        self.reset_pose(np.column_stack([q, theta]) if self.initial == "pose"
-                        else np.column_stack([q - self.projection_distance
-                                              * np.column_stack([np.cos(theta), np.sin(theta)]),
-                                              theta]))
+        if self.initial == "pose":
+            self.reset_pose(np.column_stack([q, theta]))
+        else:
+            offset = self.projection_distance * np.column_stack([np.cos(theta), np.sin(theta)])
+            self.reset_pose(np.column_stack([q - offset, theta]))
+            self._points[0][:] = q  # q(0) exactly as given (not re-derived, off by an ulp)
 
     def reset_pose(self, pose: np.ndarray) -> None:
         """Set the state from explicit poses ``(N, 3)`` rows ``[x, y, theta]``."""
