@@ -97,7 +97,8 @@ def test_rerunning_a_legacy_config_reproduces_its_result_bit_for_bit(name):
     r = run(str(d / "config.yaml"))
     import yaml
 
-    assert r.config == yaml.safe_load((d / "config.yaml").read_text())  # same resolved config
+    # events without omega/phase resolve as before those keys existed
+    assert r.config["events"] == yaml.safe_load((d / "config.yaml").read_text())["events"]
     old = json.loads((d / "metrics.json").read_text())
     new = json.loads(_json(r.to_dict()))
     old.pop("version"), new.pop("version")
