@@ -301,3 +301,12 @@ def test_ctrl_c_during_run_out_leaves_no_folder(tmp_path):
     assert proc.returncode != 0 and "Traceback" not in stderr
     assert not out.exists()
     assert [q.name for q in tmp_path.iterdir()] == ["slow.yaml"]
+
+
+def test_sweep_set_off_is_the_word_off(tmp_path):
+    p = cli("sweep", "scenario1_n10", "--trials", "1", "--set", "output.connectivity=auto,off",
+            "--out", str(tmp_path / "sw"), "--no-figures", "--no-progress")
+    assert p.returncode == 0, p.stderr
+    names = sorted(q.name for q in (tmp_path / "sw" / "trials").iterdir())
+    assert names == ["p00-output.connectivity=auto__t00000.json",
+                     "p01-output.connectivity=off__t00000.json"]

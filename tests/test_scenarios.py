@@ -198,7 +198,12 @@ def test_off_through_a_dotted_override():
 def test_off_through_sweep_set_values():
     from rendezvous.sweep import parse_set
 
-    grid = parse_set(["output.connectivity=auto,off"])
+    grid = parse_set(["output.connectivity=auto,off", "faults.leader_policy=off,elect",
+                      "algorithm1.enabled=false,true"])
+    # the word, not YAML's false, so grid labels and table columns read "off"
+    assert grid["output.connectivity"] == ["auto", "off"]
+    assert grid["faults.leader_policy"] == ["off", "elect"]
+    assert grid["algorithm1.enabled"] == [False, True]  # a boolean key keeps booleans
     for value in grid["output.connectivity"]:
         s = load_scenario(tiny_scenario(), overrides={"output.connectivity": value})
         assert s.output.connectivity in ("auto", "off")

@@ -60,6 +60,7 @@ __all__ = [
     "parse_scenario",
     "format_validation_error",
     "scenario_warnings",
+    "coerce_override",
 ]
 
 
@@ -96,6 +97,30 @@ def boolean_as_choice(value: bool, ann):
     """
     words = [w for w in _BOOLEAN_WORDS[bool(value)] if w in _literal_choices(ann)]
     return words[0] if len(words) == 1 else None
+
+
+def coerce_override(key: str, value):
+    """A dotted-key override's value as the scenario will read it: a YAML boolean that
+    stands for a word choice of that key (``output.connectivity`` ``False`` -> ``"off"``),
+    anything else unchanged.  For code that labels or tabulates values before validation
+    (a sweep's ``--set`` grid).
+
+    >>> coerce_override("output.connectivity", False), coerce_override("robots.count", 5)
+    ('off', 5)
+    >>> coerce_override("algorithm1.enabled", False)
+    False
+    """
+    if not isinstance(value, bool):
+        return value
+    model: Any = Scenario
+    parts = key.split(".")
+    for part in parts[:-1]:
+        model = _field_model(model, part) if model is not None else None
+    field = model.model_fields.get(parts[-1]) if model is not None else None
+    if field is None or _accepts_bool(field.annotation):
+        return value
+    word = boolean_as_choice(value, field.annotation)
+    return value if word is None else word
 
 
 class _Strict(BaseModel):

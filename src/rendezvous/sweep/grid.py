@@ -24,6 +24,7 @@ import yaml
 
 from .. import __version__
 from ..errors import ScenarioError, did_you_mean
+from ..scenarios.config import coerce_override
 
 __all__ = ["parse_set", "grid_points", "point_label", "trial_seeds", "SweepSpec", "make_spec"]
 
@@ -93,7 +94,8 @@ def parse_set(items: Sequence[str], base_config: dict | None = None) -> dict[str
         if not raw or any(v == "" for v in raw):
             raise ScenarioError(f"--set {key}: empty value in {text!r}")
         try:
-            values = [yaml.safe_load(v) for v in raw]
+            # an unquoted off/on is the word where the key takes words (issue 8 item 6)
+            values = [coerce_override(key, yaml.safe_load(v)) for v in raw]
         except yaml.YAMLError:
             raise ScenarioError(f"--set {key}: cannot read the values {text!r}") from None
         if len({json.dumps(v, sort_keys=True) for v in values}) != len(values):
