@@ -485,3 +485,14 @@ def test_a_scenario_too_large_for_algorithm3_is_one_line(monkeypatch):
     st_ = setup(data)
     brute = select_leaders(st_.graph, 1, method="brute_force", memory_limit=1e9)
     assert tuple(st_.forest.leaders.tolist()) == scenario_leaders(data).leaders == brute.leaders
+
+
+def test_an_exact_search_estimated_too_long_stops_after_its_first_radius():
+    t = shortest_path_table(path_graph(40))  # a given table: no rows to time
+    ticks = []
+    with pytest.raises(ScenarioError, match=r"Algorithm 3 \(exact\) for M = 3 among 40 "
+                                            r"candidates is estimated at .* over the 0 s limit"):
+        select_leaders(t, 3, method="exact", time_limit=1e-9,
+                       progress=lambda d, n, phase=None: ticks.append(d))
+    assert ticks == []  # stopped at the first search, before reporting it
+    assert select_leaders(t, 3, method="exact").leaders == select_leaders(t, 3).leaders

@@ -666,26 +666,40 @@ def _pack_bits(mask: np.ndarray) -> np.ndarray:
     return np.packbits(padded, axis=1).view(np.uint64)
 
 
-def _exact(table, pool, m, low, high, max_dist, chunk_size, progress=None):
+def _exact(table, pool, m, low, high, max_dist, chunk_size, progress=None,
+           time_limit=math.inf):
     n = table.shape[0]
     search = _CoverSearch(table, pool, m, low, high, max_dist, chunk_size)
     dist = table[pool]
     radii = np.unique(dist)
-    if progress is not None:  # one tick per radius searched; the total is an estimate
-        plan = [0, int(np.ceil(np.log2(max(len(radii), 2)))) + 2]
-        inner = search.run
-
-        def run_counted(*args, **kwargs):
-            out = inner(*args, **kwargs)
-            plan[0] += 1
-            plan[1] = max(plan[1], plan[0] + 1)
-            progress(plan[0], plan[1], phase="leaders")
-            return out
-
-        search.run = run_counted
     # Every robot needs a candidate within r: a lower bound on any cost.
     lo = int(np.searchsorted(radii, dist.min(axis=0).max()))
     hi = len(radii) - 1  # at the largest radius every subset covers
+    # One tick per radius searched: the bisection's steps and the final enumeration (a
+    # binding Eq. 10 adds steps, so the total is an estimate).  The first search, timed,
+    # estimates the rest; beyond the time limit the selection stops there.
+    plan = [0, int(np.ceil(np.log2(max(hi - lo + 1, 1)))) + 1]
+    inner = search.run
+
+    def run_counted(*args, **kwargs):
+        t0 = time.perf_counter()
+        out = inner(*args, **kwargs)
+        plan[0] += 1
+        plan[1] = max(plan[1], plan[0] + 1)
+        if plan[0] == 1:
+            estimate = (time.perf_counter() - t0) * plan[1]
+            if estimate > time_limit:
+                raise ScenarioError(
+                    f"Algorithm 3 (exact) for M = {m} among {len(pool):,} candidates is "
+                    f"estimated at {_fmt_seconds(estimate)} here, over the "
+                    f"{_fmt_seconds(time_limit)} limit: give leaders.ids, restrict "
+                    "leaders.candidates or use selection: random"
+                )
+        if progress is not None:
+            progress(plan[0], plan[1], phase="leaders")
+        return out
+
+    search.run = run_counted
     while lo < hi:  # smallest radius with a cover of M leaders (Eq. 10 ignored)
         mid = (lo + hi) // 2
         if search.run(float(radii[mid]), sizes=False, first=True):
@@ -885,10 +899,13 @@ def select_leaders(
                                            progress=progress, time_limit=limit, what=what,
                                            advice=advice):
                 table[at : at + len(rows)] = rows
-        solve = _brute_force if method == "brute_force" else _exact
-        leaders, cost, sizes, ties, evaluated = solve(
-            table, pool, m, low, high, max_tree_distance, chunk_size, progress
-        )
+        if method == "brute_force":
+            found = _brute_force(table, pool, m, low, high, max_tree_distance, chunk_size,
+                                 progress)
+        else:
+            found = _exact(table, pool, m, low, high, max_tree_distance, chunk_size, progress,
+                           limit)
+        leaders, cost, sizes, ties, evaluated = found
     return LeaderSelection(
         leaders=tuple(int(x) for x in leaders),
         cost=float(cost),
