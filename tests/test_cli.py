@@ -271,6 +271,16 @@ def test_staged_output_dir_leaves_nothing_on_failure(tmp_path):
         (tmp / "run.json").write_text("{}")
         assert not target.exists()  # moved in only at the end
     assert (target / "run.json").exists() and list(tmp_path.iterdir()) == [target]
+    assert json.loads((target / "rendezvous.json").read_text()) == {"kind": "run",
+                                                                    "files": ["run.json"]}
+    # the next run of the same folder removes what the last one wrote and this one does not
+    (target / "notes.txt").write_text("mine")
+    with staged_output_dir(target) as tmp:
+        (tmp / "run.json").write_text("{}")
+        (tmp / "fault_trajectories.png").write_bytes(b"png")
+    with staged_output_dir(target) as tmp:
+        (tmp / "run.json").write_text("{}")
+    assert sorted(q.name for q in target.iterdir()) == ["notes.txt", "rendezvous.json", "run.json"]
 
 
 def test_ctrl_c_during_run_out_leaves_no_folder(tmp_path):

@@ -30,6 +30,7 @@ OUTPUT_KINDS = {
     "compare": ("comparison.json", "runs.csv"),
 }
 _ARTICLE = {"run": "a run", "sweep": "a sweep", "compare": "a comparison"}
+MANIFEST = "rendezvous.json"  # {"kind": ..., "files": [...]} written by staged_output_dir
 _STAGING = ".partial-"  # prefix part of a folder being written (see staged_output_dir)
 
 
@@ -93,10 +94,21 @@ def output_kind(path) -> str | None:
     p = Path(path)
     if not p.is_dir():
         return None
+    manifest = _read_manifest(p)
+    if manifest.get("kind") in OUTPUT_KINDS:
+        return manifest["kind"]
     for kind, markers in OUTPUT_KINDS.items():
         if any((p / m).exists() for m in markers):
             return kind
     return None
+
+
+def _read_manifest(folder: Path) -> dict:
+    try:
+        data = json.loads((folder / MANIFEST).read_text())
+    except (OSError, ValueError):
+        return {}
+    return data if isinstance(data, dict) else {}
 
 
 def check_output_dir(path, kind: str, *, create: bool = True) -> Path:
@@ -113,7 +125,7 @@ def check_output_dir(path, kind: str, *, create: bool = True) -> Path:
         raise RendezvousError(f"--out {p} is a file, not a folder")
     found = output_kind(p)
     if found is not None and found != kind:
-        marker = next(m for m in OUTPUT_KINDS[found] if (p / m).exists())
+        marker = next((m for m in OUTPUT_KINDS[found] if (p / m).exists()), MANIFEST)
         raise RendezvousError(
             f"--out {p} holds {_ARTICLE[found]}'s output ({marker}); writing "
             f"{_ARTICLE[kind]}'s files there would mix or replace them: choose another folder"
@@ -129,9 +141,12 @@ def staged_output_dir(path, kind: str = "run"):
 
     The check of :func:`check_output_dir` is made first (and the sibling is created, so a
     folder that cannot be written fails before any work).  When the block ends normally
-    the files are moved into ``path`` (the folder itself is renamed into place when
-    ``path`` does not exist yet or is empty); when it raises, including on Ctrl-C, the
-    sibling is removed and ``path`` is left as it was.  A hard kill leaves only a hidden
+    a manifest ``rendezvous.json`` (the kind and the files) is added and the files are
+    moved into ``path`` (the folder itself is renamed into place when ``path`` does not
+    exist yet or is empty); files a previous output of the same kind listed in its
+    manifest and this one does not write are removed (a stale figure), other files are
+    left alone.  When the block raises, including on Ctrl-C, the sibling is removed and
+    ``path`` is left as it was.  A hard kill leaves only a hidden
     ``.NAME.partial-*`` folder, which says by its name that it is incomplete.
     """
     p = Path(path)
@@ -141,11 +156,19 @@ def staged_output_dir(path, kind: str = "run"):
     try:
         yield tmp
         os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes it private to the owner
+        files = sorted(e.name for e in tmp.iterdir())
+        atomic_write_json(tmp / MANIFEST, {"kind": kind, "files": files})
         if p.is_dir() and not any(p.iterdir()):
             p.rmdir()
         if not p.exists():
             os.replace(tmp, p)
         else:
+            old = _read_manifest(p)
+            if old.get("kind") == kind:
+                for name in set(old.get("files") or ()) - set(files) - {MANIFEST}:
+                    stale = p / Path(str(name)).name
+                    if stale.is_file():
+                        stale.unlink()
             for entry in sorted(tmp.iterdir()):
                 target = p / entry.name
                 if target.is_dir() and not entry.is_dir():
