@@ -88,6 +88,9 @@ def test_show_refuses_what_run_refuses_beyond_the_file(tmp_path):
         (lambda d: d["robots"]["deployment"].update(positions=[[0, 0], [1.4, 1.4]]), "disconnected"),
         (lambda d: d["robots"]["deployment"].update(positions=[[0, 0], [0, 0]]), "share the position"),
         (lambda d: d.update(leaders={"count": 3, "min_group_size": 2}), "min_group_size"),
+        # a controller that refuses the problem when reset (was a traceback)
+        (lambda d: d.update(controller={"name": "connectivity", "hysteresis": 1.0}),
+         "controller 'connectivity': hysteresis must be smaller than the sensing range"),
     ],
 )
 @pytest.mark.parametrize("command", ["run", "show"])

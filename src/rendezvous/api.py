@@ -19,7 +19,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .controllers import get_controller_class
-from .controllers.base import Controller
+from .controllers.base import Controller, Problem
 from .deployment import jittered_grid, load_positions, random_connected, validate_positions
 from .errors import DisconnectedGraphError, ScenarioError, ScenarioWarning
 from .graph import connected_components, disk_graph
@@ -75,8 +75,9 @@ class Setup:
             raise ScenarioError(f"controller {cfg.name!r}: {exc}") from None
 
     def check(self) -> Controller:
-        """The checks made before simulating (the trajectory fits, the controller builds);
-        returns the controller.  :func:`validate` and :meth:`simulation` both call it."""
+        """The checks made before simulating (the trajectory fits, the controller builds
+        and accepts the problem); returns the controller.  :func:`validate` and
+        :meth:`simulation` both call it."""
         s = self.scenario
         n = self.positions.shape[0]
         gib = (s.k_max + 1) * n * 2 * 8 / 2**30
@@ -86,7 +87,15 @@ class Setup:
                 f"{gib:.1f} GiB; set 'output.record: summary' (per-step figures only) or "
                 "lower k_max"
             )
-        return self.make_controller()
+        controller = self.make_controller()
+        problem = Problem(n_robots=n, leaders=self.forest.leaders.copy(), dt=s.dt,
+                          max_speed=s.robots.max_speed, sensing_range=s.robots.sensing_range,
+                          merge_radius=s.merge_radius)
+        try:  # the engine resets it again with its own generator: this one is thrown away
+            controller.reset(problem, np.random.default_rng(0))
+        except (TypeError, ValueError) as exc:
+            raise ScenarioError(f"controller {s.controller.name!r}: {exc}") from None
+        return controller
 
     def simulation(self) -> Simulation:
         s = self.scenario
