@@ -402,6 +402,88 @@ def show(
         sys.stdout.write(yaml.safe_dump(s.resolved_config(), sort_keys=False))
 
 
+@app.command()
+def reproduce(
+    out_dir: Path = typer.Option(Path("reproduce"), "--out", "-o", help="The report folder (report.md, report.html, figures/, numbers.json)."),
+    quick: bool = typer.Option(False, "--quick", help="Fewer deployments and trials (under a minute on 2 cores)."),
+    jobs: int = typer.Option(1, "--jobs", "-j", help="Parallel workers for the Scenario 5 sweep."),
+    no_progress: bool = typer.Option(False, "--no-progress", help="Never show a progress bar."),
+):
+    """Run Scenarios 1-5 from their presets and write the paper's tables and figures as one report."""
+    from .reproduce import reproduce as reproduce_api
+
+    with user_errors():
+        progress = DelayedProgress("reproduce", enabled=not no_progress, main="reproduce")
+        try:
+            rep = reproduce_api(out_dir, quick=quick, jobs=jobs, progress=progress)
+        finally:
+            progress.close()
+        out.print(f"report written to {out_dir}/report.md and {out_dir}/report.html "
+                  f"({len(rep.figures)} figures) in {rep.wall_time:.1f} s", highlight=False)
+
+
+@app.command()
+def replay(
+    result_dir: Path = typer.Argument(..., help="A run's folder (rendezvous run ... --out DIR)."),
+    gif: Optional[Path] = typer.Option(None, "--gif", help="Write an animated GIF (default: RESULT_DIR/run.gif when no --mp4)."),
+    mp4: Optional[Path] = typer.Option(None, "--mp4", help="Write an MP4 (needs the 'video' extra)."),
+    fps: float = typer.Option(20.0, "--fps", help="Frames per second."),
+    max_frames: int = typer.Option(300, "--max-frames", help="Frames are subsampled to at most this many."),
+    no_progress: bool = typer.Option(False, "--no-progress", help="Never show a progress bar."),
+):
+    """Animate a saved run (robots, trees with hand-overs, faults, goals, L(k)) without re-running it."""
+    from .replay import replay as replay_api
+
+    with user_errors():
+        if gif is None and mp4 is None:
+            gif = result_dir / "run.gif"
+        progress = DelayedProgress("replay", enabled=not no_progress, main="frames")
+        try:
+            paths = replay_api(result_dir, gif=gif, mp4=mp4, fps=fps, max_frames=max_frames,
+                               progress=progress)
+        finally:
+            progress.close()
+        for p in paths:
+            out.print(f"written {p}", highlight=False)
+
+
+@app.command()
+def view(
+    result_dir: Path = typer.Argument(..., help="A run's folder or a sweep folder."),
+    out_file: Optional[Path] = typer.Option(None, "--out", "-o", help="The HTML file (default: RESULT_DIR/view.html)."),
+    open_browser: bool = typer.Option(False, "--open", help="Open the page in the default browser."),
+):
+    """Write one self-contained HTML page to scrub through a run (or list a sweep's trials)."""
+    from .viewer import write_view
+
+    with user_errors():
+        path = write_view(result_dir, out_file)
+        out.print(f"written {path}", highlight=False)
+        if open_browser:
+            import webbrowser
+
+            webbrowser.open(path.resolve().as_uri())
+
+
+export_app = typer.Typer(no_args_is_help=True, help="Export a saved run to other tools' formats.")
+app.add_typer(export_app, name="export")
+
+
+@export_app.command("mcap")
+def export_mcap(
+    result_dir: Path = typer.Argument(..., help="A run's folder."),
+    out_file: Path = typer.Option(..., "--out", "-o", help="The .mcap file to write."),
+    max_frames: Optional[int] = typer.Option(None, "--max-frames", help="Subsample the steps to at most this many (default: every step)."),
+):
+    """Write an MCAP log with Foxglove schemas (scene, poses, L(k)) that opens in Foxglove as is."""
+    from .export.mcap import export_mcap as export_api
+
+    with user_errors():
+        info = export_api(result_dir, out_file, max_frames=max_frames)
+        out.print(f"written {out_file} ({info['messages']} messages on {len(info['channels'])} "
+                  f"channels)", highlight=False)
+
+
 def main() -> None:  # console-script entry point
     app()
 

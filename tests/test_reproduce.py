@@ -1,0 +1,96 @@
+"""`rendezvous reproduce`: the report folder, its self-contained HTML, the golden numbers."""
+
+from __future__ import annotations
+
+import json
+import re
+
+import pytest
+from typer.testing import CliRunner
+
+from rendezvous.cli import app
+from rendezvous.reproduce import (QUICK, compare_numbers, format_differences, golden_numbers,
+                                  reproduce)
+from rendezvous.tables import paper_tables
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    """One ``reproduce --quick`` through the CLI (the golden numbers' command), progress
+    recorded through the library call's contract."""
+    out = tmp_path_factory.mktemp("reproduce") / "report"
+    calls = []
+    rep = reproduce(out, quick=True, jobs=2, progress=lambda d, t, phase=None: calls.append((d, t, phase)))
+    return rep, calls
+
+
+def test_golden_numbers(report):
+    """Any change of the algorithms' behaviour shows here: the numbers of ``reproduce
+    --quick`` equal ``rendezvous/data/golden_quick.json`` (regenerate it only with
+    ``python scripts/regenerate_golden.py``, on purpose)."""
+    rep, _ = report
+    diffs = compare_numbers(rep.numbers, golden_numbers())
+    assert not diffs, ("reproduce --quick no longer gives the golden numbers "
+                       "(scripts/regenerate_golden.py rewrites them if the change is meant):\n"
+                       + format_differences(diffs))
+
+
+def test_compare_numbers_reports_each_difference_readably():
+    golden = {"a.k_stop": 428, "a.d_sum": 25.37, "b.converged": 3, "gone": 1.0}
+    measured = {"a.k_stop": 428, "a.d_sum": 25.37 * (1 + 1e-12), "b.converged": 2, "new": None}
+    diffs = compare_numbers(measured, golden)
+    assert [d[0] for d in diffs] == ["b.converged", "gone", "new"]
+    text = format_differences(diffs)
+    assert "b.converged" in text and "missing" in text and "-3.33e-01" in text
+    assert compare_numbers({"x": 1.0}, {"x": 1.0 + 1e-6})  # beyond the tight tolerance
+
+
+def test_report_files_tables_and_paper_numbers(report):
+    rep, _ = report
+    d = rep.directory
+    md = (d / "report.md").read_text()
+    for title in ("Table I", "Table II", "Table III", "Scenario 3", "Scenario 4",
+                  "Algorithm 1: rounds against the diameter", "Where the numbers differ"):
+        assert title in md
+    # the paper's numbers beside ours, with the ratio
+    pt = paper_tables()
+    k = rep.numbers["table_ii.m2.k_stop"]
+    assert f"{k} ({pt['table_ii']['k_stop'][2]}; ×{k / pt['table_ii']['k_stop'][2]:.2f})" in md
+    assert f"({pt['table_iii']['rows']['optimal']['d_sum_mean']}; ×" in md
+    # counts, seeds, version, wall time
+    assert f"{QUICK.deployments} seeded deployments per N" in md
+    assert f"{QUICK.trials} Monte-Carlo trials per row" in md
+    assert "rendezvous 0." in md and "wall time" in md
+    assert json.loads((d / "numbers.json").read_text()) == rep.numbers
+
+
+def test_every_figure_is_written_and_embedded(report):
+    rep, _ = report
+    names = sorted(p.name for p in (rep.directory / "figures").glob("*.png"))
+    for n in range(2, 11):
+        assert any(name.startswith(f"fig{n:02d}_") for name in names), n
+    html = (rep.directory / "report.html").read_text()
+    assert html.count("data:image/png;base64,") == len(names)
+    # self-contained: nothing fetched from anywhere
+    assert not re.search(r"""(src|href)=['"]?(https?:)?//""", html)
+    md = (rep.directory / "report.md").read_text()
+    for name in names:
+        assert f"(figures/{name})" in md
+
+
+def test_one_progress_count_over_the_whole_job(report):
+    _, calls = report
+    assert {c[2] for c in calls} == {"reproduce"}
+    totals = {c[1] for c in calls}
+    assert len(totals) == 1
+    done = [c[0] for c in calls]
+    assert done == sorted(done) and done[0] == 0 and done[-1] == calls[-1][1]
+
+
+def test_cli_refuses_a_run_folder_and_bad_jobs(tmp_path):
+    (tmp_path / "run.json").write_text("{}")
+    r = CliRunner().invoke(app, ["reproduce", "--quick", "--out", str(tmp_path), "--no-progress"])
+    assert r.exit_code == 2 and "holds a run's output" in r.output
+    r = CliRunner().invoke(app, ["reproduce", "--quick", "--jobs", "0", "--out",
+                                 str(tmp_path / "x"), "--no-progress"])
+    assert r.exit_code == 2 and "--jobs must be a positive integer" in r.output
