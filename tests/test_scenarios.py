@@ -282,3 +282,15 @@ def test_implausible_values_warn_once_each():
 def test_the_other_ranges_of_the_model_are_refused(over, needle):
     exc = InfeasibleLeadersError if "group_size" in str(over) else ScenarioError
     assert needle in _err(tiny_scenario(**over), exc)
+
+
+def test_a_jittered_grid_starts_one_jitter_inside_the_arena():
+    data = {"arena": {"x": [0, 4], "y": [0, 4]},
+            "robots": {"count": 64, "deployment": {"kind": "grid", "spacing": 0.5, "jitter": 0.1}},
+            "leaders": {"ids": [0]}, "controller": {"name": "hierarchical", "safe_range": 0.4}}
+    q = setup(data).positions
+    assert q.min() >= 0.0 and q.max() <= 4.0
+    assert q.min(axis=0) == pytest.approx([0.0, 0.0], abs=0.1)
+    # no jitter: the grid starts at the arena's corner, as before
+    data["robots"]["deployment"]["jitter"] = 0.0
+    assert setup(data).positions[0].tolist() == [0.0, 0.0]

@@ -152,7 +152,10 @@ def deploy(scenario: Scenario, rng: np.random.Generator) -> np.ndarray:
                 f"robots.count is {r.count} but {d.file} holds {q.shape[0]} positions"
             )
     elif d.kind == "grid":
-        q = jittered_grid(r.count, d.spacing, d.jitter, rng, origin=(a.x[0], a.y[0]))
+        # the first row and column sit one jitter in from the arena's border, so that the
+        # jitter never pushes a robot out of the arena
+        q = jittered_grid(r.count, d.spacing, d.jitter, rng,
+                          origin=(a.x[0] + d.jitter, a.y[0] + d.jitter))
     else:
         q = random_connected(
             r.count, a.x, a.y, r.sensing_range, rng,
