@@ -57,6 +57,9 @@ __all__ = [
     "HerdingConfig",
     "FaultsConfig",
     "Algorithm1Config",
+    "DynamicsConfig",
+    "SafetyConfig",
+    "MeetingConfig",
     "parse_scenario",
     "format_validation_error",
     "scenario_warnings",
@@ -413,6 +416,119 @@ class Algorithm1Config(_Strict):
     loss_probability: float = Field(0.0, ge=0.0, lt=1.0)
 
 
+_UNICYCLE_KEYS = ("projection_distance", "max_linear_speed", "max_wheel_speed", "wheel_radius",
+                  "axle_length", "headings")
+
+
+class DynamicsConfig(_Strict):
+    """The robots' motion model (issue 9 item 1).
+
+    ``model``: ``single_integrator`` (default, Eq. 1, R1) or ``unicycle`` (GRITSbot
+    differential drive steered through its look-ahead point at ``projection_distance``;
+    :class:`rendezvous.dynamics.Unicycle`).  The unicycle's limits default to the
+    testbed's: ``max_linear_speed`` 0.2 m/s, ``max_wheel_speed`` 12.5 rad/s (each wheel
+    clipped on its own), ``wheel_radius`` 0.016 m, ``axle_length`` 0.11 m.  ``headings``:
+    one initial heading per robot (rad), or ``null``: drawn from the seed, uniform in
+    ``[-pi, pi)``.  The deployment positions are the look-ahead points ``q(0)``.
+    """
+
+    model: Literal["single_integrator", "unicycle"] = "single_integrator"
+    projection_distance: float | None = Field(None, gt=0.0, description="l in m")
+    max_linear_speed: float | None = Field(None, gt=0.0, description="m/s")
+    max_wheel_speed: float | None = Field(None, gt=0.0, description="rad/s")
+    wheel_radius: float | None = Field(None, gt=0.0, description="m")
+    axle_length: float | None = Field(None, gt=0.0, description="m")
+    headings: list[float] | None = None
+
+    @model_validator(mode="after")
+    def _unicycle_only(self):
+        if self.model != "unicycle":
+            given = [k for k in _UNICYCLE_KEYS if getattr(self, k) is not None]
+            if given:
+                raise ValueError(f"'{given[0]}' is only read with model 'unicycle'")
+        return self
+
+    @model_serializer(mode="wrap")
+    def _resolved(self, handler):
+        # the single integrator has no parameters; a unicycle shows every limit it uses
+        d = handler(self)
+        if self.model != "unicycle":
+            return {"model": d["model"]}
+        d.update({k: v for k, v in self.unicycle_parameters().items() if k != "headings"})
+        return d
+
+    def unicycle_parameters(self) -> dict[str, Any]:
+        """The :class:`~rendezvous.dynamics.Unicycle` keyword arguments, defaults filled."""
+        from ..dynamics import GRITSBOT
+
+        out = {k: (GRITSBOT[k] if getattr(self, k) is None else getattr(self, k))
+               for k in _UNICYCLE_KEYS if k != "headings"}
+        out["headings"] = self.headings
+        return out
+
+    def make(self):
+        """The dynamics model (:func:`rendezvous.dynamics.make_dynamics`)."""
+        from ..dynamics import make_dynamics
+
+        if self.model != "unicycle":
+            return make_dynamics(self.model)
+        return make_dynamics("unicycle", **self.unicycle_parameters())
+
+
+class SafetyConfig(_Strict):
+    """Collision avoidance (issue 9 item 3): single-integrator barrier certificates.
+
+    ``barrier``: filter each step's commands through
+    :class:`rendezvous.safety.BarrierCertificate` (after the speed bound ``S_m``, which is
+    also its magnitude limit, R2).  ``safety_radius``: least distance between controlled
+    points (m); ``gain``: barrier gain; ``boundary``: ``arena`` (the scenario's arena
+    walls; the points keep ``safety_radius / 2`` from them) or ``off``; ``solver``: the QP
+    back end (:data:`rendezvous.safety.SOLVERS`).
+    """
+
+    barrier: bool = False
+    safety_radius: float = Field(0.2, gt=0.0, description="r_s in m")
+    gain: float = Field(100.0, gt=0.0)
+    boundary: Literal["arena", "off"] = "arena"
+    solver: Literal["daqp", "quadprog", "osqp", "clarabel", "proxqp", "piqp", "cvxopt"] = "daqp"
+
+
+#: ``r_s`` of the realizable meeting rule without a barrier (the barrier's default radius)
+DEFAULT_SAFETY_RADIUS = 0.2
+
+
+class MeetingConfig(_Strict):
+    """When robots have met (issue 9 item 4).
+
+    ``rule``: ``paper`` (default: Algorithm 2 hands over within ``eps``, R9, and the run
+    stops by Eq. 15, R4) or ``realizable`` (for robots that must keep a safety distance
+    ``r_s``: hand-over within ``reach``, default ``r_s + 0.05`` m; stop when every counted
+    robot is within ``spacing * K(n)`` of its leader, ``K(n)`` the least ``K >= 1`` with
+    ``3 K (K + 1) >= n`` for ``n`` counted members; ``spacing`` default ``1.25 r_s``).
+    ``r_s`` is ``safety.safety_radius`` with a barrier, else 0.2 m.  docs/semantics.md
+    ("The realizable meeting rule").
+    """
+
+    rule: Literal["paper", "realizable"] = "paper"
+    reach: float | None = Field(None, gt=0.0, description="hand-over distance in m")
+    spacing: float | None = Field(None, gt=0.0, description="ring spacing d in m")
+
+    @model_validator(mode="after")
+    def _realizable_only(self):
+        if self.rule != "realizable":
+            for key in ("reach", "spacing"):
+                if getattr(self, key) is not None:
+                    raise ValueError(f"'{key}' is only read with rule 'realizable'")
+        return self
+
+    def parameters(self, safety: SafetyConfig) -> tuple[float, float]:
+        """``(reach, spacing)`` with the defaults resolved against ``safety``."""
+        r_s = safety.safety_radius if safety.barrier else DEFAULT_SAFETY_RADIUS
+        reach = r_s + 0.05 if self.reach is None else self.reach
+        spacing = 1.25 * r_s if self.spacing is None else self.spacing
+        return float(reach), float(spacing)
+
+
 class ObstaclesConfig(_Strict):
     """Polygon obstacles (R19): ``polygons`` is a list of vertex lists ``[[x, y], ...]``.
 
@@ -451,6 +567,9 @@ class Scenario(_Strict):
     herding: HerdingConfig | None = None
     faults: FaultsConfig = FaultsConfig()
     algorithm1: Algorithm1Config = Algorithm1Config()
+    dynamics: DynamicsConfig = DynamicsConfig()
+    safety: SafetyConfig = SafetyConfig()
+    meeting: MeetingConfig = MeetingConfig()
 
     @property
     def safe_range(self) -> float | None:
@@ -487,6 +606,9 @@ class Scenario(_Strict):
         if d.kind == "explicit":
             _check_in_arena(np.asarray(d.positions, dtype=float), self.arena,
                             "robots.deployment.positions")
+        hd = self.dynamics.headings
+        if hd is not None and n is not None and len(hd) != n:
+            raise ValueError(f"dynamics.headings has {len(hd)} entries but there are {n} robots")
         ld = self.leaders
         if n is not None and ld.count is not None and ld.count > n:
             raise ValueError(f"leaders.count is {ld.count} but there are only {n} robots")
@@ -578,6 +700,18 @@ def scenario_warnings(scenario: Scenario) -> list[str]:
         out.append(f"one step can move max_speed * dt = {step:g} m, more than merge_radius "
                    f"(eps) {eps:g} m: a robot may jump over its parent's eps disc; lower dt "
                    "or max_speed (R1, R2)")
+    sf = scenario.safety
+    if sf.barrier and scenario.meeting.rule == "paper" and eps < sf.safety_radius:
+        out.append(f"safety.barrier keeps robots {sf.safety_radius:g} m apart, more than "
+                   f"merge_radius (eps) {eps:g}: the paper's stop (Eq. 15) can never be met; "
+                   "use 'meeting: {rule: realizable}'")
+    dyn = scenario.dynamics
+    if dyn.model == "unicycle":
+        p = dyn.unicycle_parameters()
+        top = min(p["max_linear_speed"], p["wheel_radius"] * p["max_wheel_speed"])
+        if scenario.robots.max_speed > top:
+            out.append(f"robots.max_speed (S_m) {scenario.robots.max_speed:g} is above the "
+                       f"unicycle's top speed {top:g} m/s: the wheels saturate")
     return out
 
 
