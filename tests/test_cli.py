@@ -152,6 +152,13 @@ def test_progress_renders_each_named_phase_after_its_delay():
     time.sleep(0.3)  # finished before its delay: the timer does not show it
     p.close()
     assert p.shown == ["simulate", "connectivity"]
+    # a phase that starts counting something else restarts its bar (rows, then subsets)
+    r = DelayedProgress("run", delay=0.0)
+    r(0, 100, phase="leaders")
+    r(100, 100, phase="leaders")
+    r(3, 435, phase="leaders")
+    assert len(r.bar.tasks) == 1 and (r.bar.tasks[0].total, r.bar.tasks[0].completed) == (435, 3)
+    r.close()
     # every progress callable takes the phase keyword, the default phase is the main one
     q = DelayedProgress("compare", delay=0.0, main="runs")
     q(1, 5)

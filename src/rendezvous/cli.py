@@ -113,9 +113,14 @@ class DelayedProgress:
                     self._timer = threading.Timer(self.delay, self._show_late, args=(phase,))
                     self._timer.daemon = True
                     self._timer.start()
+            new_count = total != self._state[1]
             self._state = (done, total)
             if self.task is None and time.perf_counter() - self._since >= self.delay:
                 self._show()
+            elif self.task is not None and new_count:
+                # a phase counting something else from here (Dijkstra rows, then the
+                # search): restart the bar's clock so that its estimate is of this count
+                self.bar.reset(self.task, total=max(total, 1), completed=done)
             if self.task is not None:
                 self.bar.update(self.task, completed=done, total=max(total, 1))
 
