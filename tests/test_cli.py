@@ -330,3 +330,12 @@ def test_sweep_set_off_is_the_word_off(tmp_path):
     names = sorted(q.name for q in (tmp_path / "sw" / "trials").iterdir())
     assert names == ["p00-output.connectivity=auto__t00000.json",
                      "p01-output.connectivity=off__t00000.json"]
+
+
+def test_remaining_time_is_at_the_average_rate_of_the_phase():
+    from rendezvous.cli import _remaining_text
+
+    assert _remaining_text(30.0, 3, 24) == "~0:03:30 left"  # 10 s per tick, 21 to go
+    assert _remaining_text(3725.0, 1, 2) == "~1:02:05 left"
+    assert _remaining_text(None, 0, 24) == "-:--:-- left"
+    assert _remaining_text(5.0, 24, 24) == ""

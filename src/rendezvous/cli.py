@@ -70,6 +70,29 @@ def _prepare_out(out_dir: Path | None, kind: str) -> None:
         check_output_dir(out_dir, kind)
 
 
+def _remaining_text(elapsed: float | None, done: float, total: float | None) -> str:
+    """``~H:MM:SS left`` at the phase's average rate so far (sparse updates, such as one per
+    radius of the exact search, make a recent-speed estimate jump)."""
+    if not elapsed or not done or not total or done >= total:
+        return "" if total and done >= total else "-:--:-- left"
+    left = int(elapsed * (total - done) / done)
+    return f"~{left // 3600}:{left // 60 % 60:02d}:{left % 60:02d} left"
+
+
+def _RemainingColumn():
+    from rich.progress import ProgressColumn
+    from rich.text import Text
+
+    class RemainingColumn(ProgressColumn):
+        max_refresh = 0.5
+
+        def render(self, task):
+            return Text(_remaining_text(task.elapsed, task.completed, task.total),
+                        style="progress.remaining")
+
+    return RemainingColumn()
+
+
 class DelayedProgress:
     """Progress bars, one per named phase, each shown once its phase has lasted ``delay`` s.
 
@@ -132,13 +155,12 @@ class DelayedProgress:
 
     def _show(self) -> None:
         if self.bar is None:
-            from rich.progress import (BarColumn, Progress, TextColumn, TimeElapsedColumn,
-                                       TimeRemainingColumn)
+            from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
             self.bar = Progress(
                 TextColumn("{task.description}"), BarColumn(),
                 TextColumn("{task.fields[unit]}{task.completed}/{task.total}"),
-                TimeElapsedColumn(), TimeRemainingColumn(), console=err, transient=True,
+                TimeElapsedColumn(), _RemainingColumn(), console=err, transient=True,
             )
             self.bar.start()
         done, total = self._state
