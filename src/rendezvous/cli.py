@@ -248,6 +248,7 @@ def run(
     out_dir: Optional[Path] = typer.Option(None, "--out", "-o", help="Write config, metrics, trajectory and figures here."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
     no_progress: bool = typer.Option(False, "--no-progress", help="Never show a progress bar."),
+    animate: bool = typer.Option(False, "--animate", help="Also write run.gif in --out (rendezvous replay)."),
 ):
     """Run one scenario and print its summary."""
     from .api import run as run_api
@@ -255,6 +256,8 @@ def run(
     from .io import staged_output_dir
 
     with user_errors():
+        if animate and out_dir is None:
+            raise RendezvousError("--animate writes run.gif into the run's folder: give --out DIR")
         # the folder is written beside its place and moved in when complete (Ctrl-C safe)
         staged = staged_output_dir(out_dir, "run") if out_dir is not None else contextlib.nullcontext()
         with staged as tmp:
@@ -263,6 +266,10 @@ def run(
                 result = run_api(scenario, seed=seed, progress=progress)
                 if tmp is not None:
                     result.save(tmp, figures=result.config.get("output", {}).get("figures", True))
+                    if animate:
+                        from .replay import replay as replay_api
+
+                        replay_api(result, gif=tmp / "run.gif", progress=progress)
             finally:
                 progress.close()
         if as_json:
@@ -455,7 +462,7 @@ def replay(
     gif: Optional[Path] = typer.Option(None, "--gif", help="Write an animated GIF (default: RESULT_DIR/run.gif when no --mp4)."),
     mp4: Optional[Path] = typer.Option(None, "--mp4", help="Write an MP4 (needs the 'video' extra)."),
     fps: float = typer.Option(20.0, "--fps", help="Frames per second."),
-    max_frames: int = typer.Option(300, "--max-frames", help="Frames are subsampled to at most this many."),
+    max_frames: int = typer.Option(200, "--max-frames", help="Frames are subsampled to at most this many."),
     no_progress: bool = typer.Option(False, "--no-progress", help="Never show a progress bar."),
 ):
     """Animate a saved run (robots, trees with hand-overs, faults, goals, L(k)) without re-running it."""
