@@ -433,7 +433,7 @@ def test_a_table_too_large_is_refused_before_any_work():
     msg = str(info.value)
     assert msg == ("Algorithm 3 (brute_force) for M = 2 needs the 50 x 50 shortest-path table "
                    "T_b (19.5 KiB), more than the 9.8 KiB allowed: give leaders.ids or use "
-                   "selection: random (or leaders.count: 1, which needs no table)")
+                   "selection: random")
     # one leader needs no table: the same limit does not stop it
     assert select_leaders(path_graph(50), 1, memory_limit=10_000).leaders == (24,)
 

@@ -892,7 +892,6 @@ def select_leaders(
                 raise ScenarioError(
                     f"{what} needs the {n:,} x {n:,} shortest-path table T_b "
                     f"({_fmt_bytes(need)}), more than the {_fmt_bytes(mem)} allowed: {advice}"
-                    + (" (or leaders.count: 1, which needs no table)" if m > 1 else "")
                 )
             table = np.empty((n, n))
             for at, rows in _dijkstra_rows(graph, np.arange(n, dtype=np.intp),
