@@ -294,3 +294,14 @@ def test_a_jittered_grid_starts_one_jitter_inside_the_arena():
     # no jitter: the grid starts at the arena's corner, as before
     data["robots"]["deployment"]["jitter"] = 0.0
     assert setup(data).positions[0].tolist() == [0.0, 0.0]
+
+
+@pytest.mark.parametrize("candidates, needle", [
+    ([1, 2], "leaders.count is 3 but leaders.candidates holds only 2 robots"),
+    ([1, 1, 2], "leaders.candidates contain duplicates: [1]"),
+    ([1, 2, 9], "leaders.candidates [9] out of range: robots are numbered 0..3"),
+])
+def test_random_leaders_from_bad_candidates(candidates, needle):
+    # was a numpy ValueError (a traceback) for too few candidates
+    assert needle in _err(tiny_scenario(leaders={"count": 3, "selection": "random",
+                                                 "candidates": candidates}))

@@ -88,14 +88,40 @@ class Setup:
                 "lower k_max"
             )
         controller = self.make_controller()
+        meeting = self.meeting_rule()
         problem = Problem(n_robots=n, leaders=self.forest.leaders.copy(), dt=s.dt,
                           max_speed=s.robots.max_speed, sensing_range=s.robots.sensing_range,
-                          merge_radius=s.merge_radius)
+                          merge_radius=s.merge_radius,
+                          reach=meeting.reach if meeting.realizable else None)
         try:  # the engine resets it again with its own generator: this one is thrown away
             controller.reset(problem, np.random.default_rng(0))
         except (TypeError, ValueError) as exc:
             raise ScenarioError(f"controller {s.controller.name!r}: {exc}") from None
         return controller
+
+    def meeting_rule(self):
+        """The scenario's meeting rule (:class:`rendezvous.sim.meeting.MeetingRule`), its
+        ``reach`` and ``spacing`` resolved against the safety radius (issue 9 item 4)."""
+        from .sim.meeting import MeetingRule
+
+        m = self.scenario.meeting
+        reach, spacing = m.parameters(self.scenario.safety)
+        return MeetingRule(rule=m.rule, reach=reach if m.rule == "realizable" else None,
+                           spacing=spacing)
+
+    def barrier(self):
+        """The scenario's barrier certificate (:class:`rendezvous.safety.BarrierCertificate`)
+        or ``None``: walls at the scenario's arena, magnitude limit ``S_m`` (R2)."""
+        sf = self.scenario.safety
+        if not sf.barrier:
+            return None
+        from .safety import BarrierCertificate
+
+        a = self.scenario.arena
+        boundary = (a.x[0], a.x[1], a.y[0], a.y[1]) if sf.boundary == "arena" else None
+        return BarrierCertificate(safety_radius=sf.safety_radius, gain=sf.gain,
+                                  boundary=boundary, magnitude_limit=self.scenario.robots.max_speed,
+                                  solver=sf.solver)
 
     def simulation(self) -> Simulation:
         s = self.scenario
@@ -121,6 +147,9 @@ class Setup:
             arena=(s.arena.x, s.arena.y),
             algorithm1=self.algorithm1_enabled,
             loss_probability=s.algorithm1.loss_probability,
+            dynamics=s.dynamics.make(),
+            barrier=self.barrier(),
+            meeting=self.meeting_rule(),
         )
 
     @property
@@ -192,7 +221,17 @@ def choose_leaders(scenario: Scenario, graph, rng: np.random.Generator, progress
     if m > n:
         raise ScenarioError(f"leaders.count is {m} but there are only {n} robots")
     if ld.selection == "random":
-        pool = np.arange(n) if ld.candidates is None else np.asarray(ld.candidates)
+        if ld.candidates is None:
+            pool = np.arange(n)
+        else:
+            from .leaders import _leader_array
+
+            _leader_array(ld.candidates, n, "leaders.candidates")  # range, duplicates
+            pool = np.asarray(ld.candidates)  # in the given order: the draw depends on it
+            if m > pool.size:
+                raise ScenarioError(
+                    f"leaders.count is {m} but leaders.candidates holds only {pool.size} robots"
+                )
         return np.sort(rng.choice(pool, size=m, replace=False)).astype(np.intp), None
     sel = _algorithm3(scenario, graph, m, ld.method, progress)
     return np.asarray(sel.leaders, dtype=np.intp), sel
