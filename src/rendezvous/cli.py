@@ -518,6 +518,27 @@ def export_mcap(
                   f"channels)", highlight=False)
 
 
+@export_app.command("robotarium")
+def export_robotarium(
+    scenario: str = typer.Argument(..., help="Scenario YAML file or preset name (unicycles, barrier, realizable meeting rule)."),
+    out_file: Path = typer.Option(..., "--out", "-o", help="The experiment script to write (one .py file)."),
+    seed: Optional[int] = typer.Option(None, "--seed", "-s", help="Override the scenario's seed."),
+    no_progress: bool = typer.Option(False, "--no-progress", help="Never show a progress bar."),
+):
+    """Write one self-contained Robotarium (rps 2.1.0) experiment script: checks the start
+    poses, simulates the scenario to estimate the experiment's length, refuses what the
+    testbed cannot run."""
+    from .export.robotarium import export_robotarium as export_api
+
+    with user_errors():
+        progress = DelayedProgress(f"{scenario}", enabled=not no_progress)
+        try:
+            info = export_api(scenario, out_file, seed=seed, progress=progress)
+        finally:
+            progress.close()
+        out.print(info.summary(), highlight=False, soft_wrap=True)
+
+
 def main() -> None:  # console-script entry point
     app()
 

@@ -5,7 +5,8 @@ number of completed ``Robotarium.step`` calls of the newest simulator at that mo
 Environment variables read by ``Robotarium.debug``:
 
 ``RPS_STANDIN_REPORT``
-    Path of a JSON report (counts of errors and warnings, iterations, flags).
+    Path of a JSON report (counts of errors and warnings, iterations, flags, and under
+    ``calls`` the names of every call up to ``debug``, in order).
 ``RPS_STANDIN_POSES``
     Path of an ``.npy`` file with the pose history, shape ``(K + 1, 3, N)``.
 """

@@ -193,6 +193,8 @@ class Robotarium:
             "will_run": hard == 0,
             "show_figure": self.show_figure,
             "sim_in_real_time": self.sim_in_real_time,
+            # the call log up to this debug() (names in order), for call-order checks
+            "calls": [name for name, _ in _standin.CALLS],
         }
         path = os.environ.get("RPS_STANDIN_REPORT")
         if path:

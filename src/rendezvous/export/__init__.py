@@ -1,0 +1,9 @@
+"""Exports of the project's runs and scenarios to other tools.
+
+* :mod:`rendezvous.export.robotarium`: ``rendezvous export robotarium SCENARIO --out
+  experiment.py`` writes a self-contained Robotarium (``rps`` V2) experiment script
+  (issue 9 item 5); its controller is :mod:`rendezvous.export.robotarium_runtime`.
+
+Each exporter is imported on use (``from rendezvous.export.robotarium import ...``), so
+an optional dependency of one never burdens another.
+"""

@@ -1,0 +1,584 @@
+"""``rendezvous export robotarium``: one self-contained Robotarium experiment script.
+
+Issue 9 item 5.  :func:`export_robotarium` turns a scenario (file or preset) and a seed
+into ONE Python script that needs only numpy and the Robotarium's ``rps`` package (the
+V2 API of the ``robotarium/robotarium_python_simulator`` repository, setup.py 2.1.0; not
+the stale package of that name on the package index), and that does, step for step, what
+the project's own unicycle + barrier + realizable-rule run of the same scenario and seed
+does (``ISSUE9-SPEC``, "One step, in this order"):
+
+1. ``x = r.get_poses()`` (once per ``r.step()``), the look-ahead points
+   ``uni_to_si(x)``; Algorithm 2 on them (:func:`robotarium_runtime.hierarchical_step`);
+2. the speed bound ``S_m`` (R2, :func:`robotarium_runtime.bound_speed`);
+3. the testbed's own barrier certificate,
+   ``create_si_barrier_certificate_with_boundary(safety_radius=r_s, barrier_gain=...,
+   magnitude_limit=S_m, boundary_points=[x0, x1, y0, y1])``;
+4. ``si_to_uni`` and ``r.set_velocities``, ``r.step()``;
+5. the hand-overs of step 1 (R7);
+6. the realizable meeting rule on the new look-ahead points: the loop ends at its first
+   step, or at ``k_max`` (at most the testbed's 15 minutes).
+
+The initial poses are the ones the project's engine starts from (the deployment's
+``q(0)`` are the look-ahead points; the axle centres lie ``l`` behind them along the
+headings, given or drawn from the seed by :class:`rendezvous.dynamics.Unicycle`), the
+trees are the project's (Algorithm 3, Eq. 2-3, :func:`rendezvous.grouping.build_forest`),
+and the controller is :mod:`rendezvous.export.robotarium_runtime`, whose source is copied
+in.  The script saves ``rendezvous_poses.npy``, ``rendezvous_points.npy``,
+``rendezvous_parents.npy`` and ``rendezvous_metrics.npy`` and ends with ``r.debug()``.
+
+Before writing, :func:`check_export` refuses (one line, :class:`ExportError`) what the
+testbed or the script cannot do; :func:`export_robotarium` then runs the project's own
+simulation of the scenario to estimate the experiment's duration (steps x 0.033 s) and
+refuses more than 15 minutes.
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import RendezvousError
+from . import robotarium_runtime as runtime
+
+__all__ = [
+    "ExportError",
+    "RobotariumExport",
+    "TESTBED",
+    "START_MARGIN",
+    "RPS_VERSION",
+    "check_scenario",
+    "check_export",
+    "export_robotarium",
+    "render_script",
+    "OUTPUT_FILES",
+]
+
+#: The ``rps`` version the scripts are written for (``ROBOTARIUM.md``).
+RPS_VERSION = "2.1.0"
+
+#: The testbed's limits (``ROBOTARIUM.md``): arena ``(x0, x1, y0, y1)``, time step, robot
+#: count, experiment length, the GRITSbot's constants and its collision model.
+TESTBED = {
+    "arena": (-1.6, 1.6, -1.0, 1.0),
+    "time_step": 0.033,
+    "max_robots": 20,
+    "max_seconds": 15 * 60,
+    "max_linear_speed": 0.2,
+    "max_wheel_speed": 0.2 / 0.016,
+    "wheel_radius": 0.016,
+    "axle_length": 0.11,
+    "collision_offset": 0.025,
+    "collision_distance": 0.135,
+}
+
+#: Distance (m) every start pose (axle centre) keeps from the arena's walls: the robot's
+#: half-size (the GRITSbot is about 0.11 m across) plus about 0.045 m for the testbed's
+#: initialization, which drives the robots to their start poses only to within 0.05 m.
+START_MARGIN = 0.1
+
+#: The files an exported script saves in its working folder (they come back to the user).
+OUTPUT_FILES = ("rendezvous_poses.npy", "rendezvous_points.npy", "rendezvous_parents.npy",
+                "rendezvous_metrics.npy")
+
+#: The runtime functions copied into the script, in this order.
+_INLINED = (runtime.hierarchical_step, runtime.bound_speed, runtime.stop_radii,
+            runtime.leader_distances, runtime.realizable_met, runtime.pair_distance_min)
+
+
+class ExportError(RendezvousError, ValueError):
+    """A scenario the Robotarium or an exported script cannot run."""
+
+
+@dataclass(frozen=True)
+class RobotariumExport:
+    """What :func:`export_robotarium` wrote.
+
+    Attributes
+    ----------
+    path : Path
+        The script.
+    n_robots : int
+    steps : int
+        Steps of the project's own run of the scenario: its stop step when it gathered,
+        else ``k_max``.
+    converged : bool
+        Whether that run stopped by the realizable meeting rule.
+    duration : float
+        The estimated experiment length, ``steps * 0.033`` s.
+    max_steps : int
+        The script's loop bound: ``k_max``, at most the testbed's 15 minutes.
+    """
+
+    path: Path
+    n_robots: int
+    steps: int
+    converged: bool
+    duration: float
+    max_steps: int
+
+    def summary(self) -> str:
+        """One line for the command line."""
+        how = (f"gathers at k = {self.steps} in the project's simulation" if self.converged
+               else f"does not gather within k_max = {self.steps} in the project's simulation")
+        return (f"written {self.path}: {self.n_robots} robots, estimated experiment "
+                f"{self.duration:.1f} s ({self.steps} steps x {TESTBED['time_step']} s; {how})")
+
+
+# ------------------------------------------------------------------------ checks --
+def check_scenario(scenario) -> None:
+    """Refuse a scenario whose run the script cannot reproduce (one :class:`ExportError`).
+
+    The script runs Algorithm 2 (``controller: hierarchical``, exact relative sensing) on
+    unicycles (``dynamics: {model: unicycle}`` with the testbed's limits) behind the
+    testbed's barrier certificate (``safety: {barrier: true, boundary: arena}``) and stops
+    by the realizable meeting rule (``meeting: {rule: realizable}``), at the testbed's
+    time step 0.033 s, with no obstacles, events or herding.
+
+    Parameters
+    ----------
+    scenario : rendezvous.scenarios.Scenario
+
+    Raises
+    ------
+    ExportError
+    """
+    s = scenario
+    name = s.controller.name
+    if name != "hierarchical":
+        raise ExportError(
+            f"export robotarium writes Algorithm 2 (controller 'hierarchical'); the scenario's "
+            f"controller {name!r} is not exported")
+    mode = s.controller.params.get("mode", "proportional")
+    if mode not in ("proportional", "constant_speed"):
+        raise ExportError(f"controller mode {mode!r} is not exported")
+    if s.sensing.model != "exact" or s.sensing.strict_range:
+        what = (f"sensing.model {s.sensing.model!r}" if s.sensing.model != "exact"
+                else "sensing.strict_range")
+        raise ExportError(
+            f"{what} is not exported: the testbed script senses exact relative positions "
+            "(sensing.model 'exact', strict_range false)")
+    if s.obstacles.polygons:
+        raise ExportError(
+            "the scenario has obstacles: the exported script cannot reproduce them (the "
+            "testbed's arena has none to sense); remove 'obstacles'")
+    if s.events:
+        raise ExportError(
+            f"the scenario has {len(s.events)} event(s) (faults, links, reconnections): the "
+            "exported script cannot reproduce them; remove 'events'")
+    if s.herding is not None:
+        raise ExportError(
+            "the scenario has herding goals: the exported script cannot reproduce them; "
+            "remove 'herding'")
+    if s.dynamics.model != "unicycle":
+        raise ExportError(
+            f"dynamics.model is {s.dynamics.model!r}: the testbed's robots are unicycles; "
+            "set 'dynamics: {model: unicycle}' so that the project simulates what the "
+            "testbed does")
+    params = s.dynamics.unicycle_parameters()
+    for key in ("wheel_radius", "axle_length", "max_wheel_speed", "max_linear_speed"):
+        if not math.isclose(params[key], TESTBED[key], rel_tol=1e-12):
+            raise ExportError(
+                f"dynamics.{key} is {params[key]:g}, the testbed's GRITSbots have "
+                f"{TESTBED[key]:g}: leave it at the default to export")
+    if not math.isclose(s.dt, TESTBED["time_step"], rel_tol=1e-12):
+        raise ExportError(
+            f"dt is {s.dt:g} s; the testbed steps {TESTBED['time_step']} s: set 'dt: 0.033'")
+    if not s.safety.barrier or s.safety.boundary != "arena":
+        raise ExportError(
+            "the testbed's robots must never touch: set 'safety: {barrier: true, boundary: "
+            "arena}' (the script filters every command through the testbed's barrier "
+            "certificate with the arena's walls)")
+    if s.meeting.rule != "realizable":
+        raise ExportError(
+            f"meeting.rule is {s.meeting.rule!r}: the paper's eps = {s.merge_radius:g} m "
+            "is below the testbed's collision distance 0.135 m, so behind barriers that "
+            "rule never stops; set 'meeting: {rule: realizable}'")
+    a = s.arena
+    t = TESTBED["arena"]
+    if a.x[0] < t[0] or a.x[1] > t[1] or a.y[0] < t[2] or a.y[1] > t[3]:
+        raise ExportError(
+            f"the arena [{a.x[0]:g}, {a.x[1]:g}] x [{a.y[0]:g}, {a.y[1]:g}] m reaches outside "
+            f"the testbed's [{t[0]:g}, {t[1]:g}] x [{t[2]:g}, {t[3]:g}] m")
+
+
+def check_export(poses: np.ndarray, points: np.ndarray, *, safety_radius: float,
+                 parameters: dict | None = None, margin: float = START_MARGIN) -> None:
+    """Refuse start poses the testbed cannot take (one :class:`ExportError`).
+
+    Parameters
+    ----------
+    poses : ndarray, shape (N, 3)
+        Start poses ``[x, y, theta]`` (axle centres).
+    points : ndarray, shape (N, 2)
+        The controlled look-ahead points ``q(0)``.
+    safety_radius : float
+        ``r_s`` of the barrier (m).
+    parameters : dict, optional
+        Scalar parameters written into the script; each must be finite.
+    margin : float
+        Distance every axle centre keeps from the arena's walls (:data:`START_MARGIN`).
+
+    Raises
+    ------
+    ExportError
+        Non-finite values, more than 20 robots, a start pose outside the arena less the
+        margin, two look-ahead points closer than ``safety_radius``, or two collision
+        centres (0.025 m ahead of the axle) within the testbed's 0.135 m.
+
+    Examples
+    --------
+    >>> check_export(np.array([[0.0, 0.0, 0.0], [0.5, 0.0, 0.0]]),
+    ...              np.array([[0.05, 0.0], [0.55, 0.0]]), safety_radius=0.2)
+    >>> check_export(np.array([[1.55, 0.0, 0.0]]), np.array([[1.6, 0.0]]), safety_radius=0.2)
+    Traceback (most recent call last):
+    ...
+    rendezvous.export.robotarium.ExportError: robot 0 starts at (1.55, 0) m, outside the testbed's arena [-1.6, 1.6] x [-1, 1] m less the start margin 0.1 m
+    """
+    poses = np.asarray(poses, dtype=float)
+    points = np.asarray(points, dtype=float)
+    for label, value in (parameters or {}).items():
+        if not np.all(np.isfinite(value)):
+            raise ExportError(f"{label} is {value!r}: every exported number must be finite")
+    for label, arr in (("start pose", poses), ("look-ahead point", points)):
+        bad = np.flatnonzero(~np.isfinite(arr).all(axis=1))
+        if bad.size:
+            raise ExportError(f"robot {int(bad[0])}'s {label} {arr[bad[0]].tolist()} is not "
+                              "finite: every exported number must be finite")
+    n = poses.shape[0]
+    if n > TESTBED["max_robots"]:
+        raise ExportError(f"{n} robots: the testbed has {TESTBED['max_robots']}")
+    x0, x1, y0, y1 = TESTBED["arena"]
+    x, y = poses[:, 0], poses[:, 1]
+    out = np.flatnonzero((x < x0 + margin) | (x > x1 - margin)
+                         | (y < y0 + margin) | (y > y1 - margin))
+    if out.size:
+        i = int(out[0])
+        raise ExportError(
+            f"robot {i} starts at ({x[i]:.4g}, {y[i]:.4g}) m, outside the testbed's arena "
+            f"[{x0:g}, {x1:g}] x [{y0:g}, {y1:g}] m less the start margin {margin:g} m")
+    if n >= 2:
+        i, j = np.triu_indices(n, 1)
+        gap = np.hypot(*(points[i] - points[j]).T)
+        close = np.flatnonzero(gap < safety_radius)
+        if close.size:
+            c = close[np.argmin(gap[close])]
+            raise ExportError(
+                f"robots {int(i[c])} and {int(j[c])} start {gap[c]:.4g} m apart, closer than "
+                f"the safety distance {safety_radius:g} m")
+        off = TESTBED["collision_offset"]
+        centres = poses[:, :2] + off * np.column_stack([np.cos(poses[:, 2]), np.sin(poses[:, 2])])
+        cgap = np.hypot(*(centres[i] - centres[j]).T)
+        c = int(np.argmin(cgap))
+        if cgap[c] <= TESTBED["collision_distance"]:
+            raise ExportError(
+                f"robots {int(i[c])} and {int(j[c])} start with collision centres "
+                f"{cgap[c]:.4g} m apart, within the testbed's "
+                f"{TESTBED['collision_distance']} m")
+
+
+# ---------------------------------------------------------------------- the plan --
+@dataclass(frozen=True)
+class _Plan:
+    name: str
+    seed: int
+    poses: np.ndarray      # (N, 3) start poses (axle centres)
+    points: np.ndarray     # (N, 2) q(0), the look-ahead points
+    parent: np.ndarray     # (N,) initial tree, -1 for a root
+    root: np.ndarray       # (N,) each robot's leader
+    leaders: np.ndarray    # (M,)
+    params: dict           # scalar parameters, in the script's order
+    mode: str              # Eq. (4): proportional or constant_speed
+    boundary: tuple        # the barrier's walls (x0, x1, y0, y1): the scenario's arena
+    steps: int
+    converged: bool
+    max_steps: int
+
+
+def _plan(scenario, seed, progress=None) -> _Plan:
+    from ..api import setup
+    from ..scenarios import Scenario, load_scenario
+
+    if not isinstance(scenario, Scenario):
+        scenario = load_scenario(scenario)
+    check_scenario(scenario)
+    s = setup(scenario, seed, progress=progress)
+    sc = s.scenario
+    n = s.positions.shape[0]
+    if n > TESTBED["max_robots"]:  # before simulating anything
+        raise ExportError(f"{n} robots: the testbed has {TESTBED['max_robots']}")
+    sim = s.simulation()
+    dyn = sim.dynamics
+    if getattr(dyn, "name", None) != "unicycle":  # pragma: no cover - engine wiring
+        raise ExportError("the project's engine did not build the scenario's unicycles")
+    poses = dyn.pose  # the engine's own start poses (headings given or seeded)
+    points = np.array(sim.q0, dtype=float)
+    reach, spacing = sc.meeting.parameters(sc.safety)
+    ctrl = sc.controller.params
+    dp = sc.dynamics.unicycle_parameters()
+    params = {
+        "DT": float(sc.dt),
+        "MAX_SPEED": float(sc.robots.max_speed),
+        "SAFE_RANGE": float(ctrl["safe_range"]),
+        "GAIN": float(ctrl.get("gain", 1.0)),
+        "EPS": float(sc.merge_radius),
+        "REACH": float(reach),
+        "SPACING": float(spacing),
+        "SAFETY_RADIUS": float(sc.safety.safety_radius),
+        "BARRIER_GAIN": float(sc.safety.gain),
+        "PROJECTION_DISTANCE": float(dp["projection_distance"]),
+    }
+    check_export(poses, points, safety_radius=params["SAFETY_RADIUS"], parameters=params)
+    result = sim.run(progress=progress)
+    steps = int(result.steps) if result.converged else int(sc.k_max)
+    duration = steps * TESTBED["time_step"]
+    if duration > TESTBED["max_seconds"]:
+        how = "gathers" if result.converged else "runs to k_max"
+        raise ExportError(
+            f"the experiment {how} after {steps} steps x {TESTBED['time_step']} s = "
+            f"{duration / 60:.1f} minutes, over the testbed's 15 minutes")
+    max_steps = min(int(sc.k_max), int(TESTBED["max_seconds"] / TESTBED["time_step"]))
+    return _Plan(
+        name=sc.name, seed=int(s.seed), poses=np.array(poses, dtype=float), points=points,
+        parent=np.array(s.forest.parent, dtype=np.intp),
+        root=np.array(s.forest.root, dtype=np.intp),
+        leaders=np.array(s.forest.leaders, dtype=np.intp), params=params,
+        mode=str(ctrl.get("mode", "proportional")),
+        boundary=(float(sc.arena.x[0]), float(sc.arena.x[1]), float(sc.arena.y[0]),
+                  float(sc.arena.y[1])), steps=steps,
+        converged=bool(result.converged), max_steps=max_steps,
+    )
+
+
+# ------------------------------------------------------------------- the script --
+def _num(v: float) -> str:
+    return repr(float(v))  # the shortest text that reads back to the same float
+
+
+def _rows(a: np.ndarray, comment: str) -> str:
+    lines = [f"    [{', '.join(_num(v) for v in row)}],  # {comment} {i}"
+             for i, row in enumerate(a)]
+    return "np.array([\n" + "\n".join(lines) + "\n])"
+
+
+def _ints(a) -> str:
+    return f"np.array([{', '.join(str(int(v)) for v in a)}], dtype=np.int64)"
+
+
+def _runtime_source() -> str:
+    return "\n\n".join(inspect.getsource(f).rstrip() for f in _INLINED)
+
+
+_TEMPLATE = '''\
+"""Multi-point rendezvous on the Robotarium: {name}, seed {seed}.
+
+Generated by `rendezvous export robotarium` (rendezvous {version}) for the Robotarium's
+Python API rps {rps} (repository robotarium/robotarium_python_simulator).  It needs only
+numpy and rps.  Run it locally in the simulator with `python {script}`; submit it on the
+Robotarium's web site as the experiment's main file (this one file, nothing else).
+
+{n} GRITSbots run the paper's Algorithm 2 (hierarchical rendezvous): every robot tracks
+its parent in its group's shortest-path tree toward its group's leader, on its
+look-ahead point {l} m ahead of the axle; each command is bounded to S_m and filtered by
+the testbed's barrier certificate (robots at least {r_s} m apart, inside the arena).  The
+run ends at the first step at which every robot is within its group's packing radius of
+its leader (the realizable meeting rule), or after {max_steps} steps.  The project's own
+simulation of the same scenario and seed {gathered}.
+
+Saved in the working folder (they come back with the experiment's data):
+  rendezvous_poses.npy    (K+1, N, 3) poses [x, y, theta] after each step (axle centres)
+  rendezvous_points.npy   (K+1, N, 2) look-ahead points the controller steered
+  rendezvous_parents.npy  (K+1, N)    each robot's parent after each step (-1: a leader)
+  rendezvous_metrics.npy  one record: steps, stop, meeting steps, distances, exits
+"""
+
+import numpy as np
+
+import rps.robotarium as robotarium
+from rps.utilities.barrier_certificates import create_si_barrier_certificate_with_boundary
+from rps.utilities.transformations import create_si_to_uni_mapping
+
+# ---------------------------------------------------------------- parameters --
+N = {n}                        # robots
+DT = {DT}                    # s per r.step() (the testbed's time step)
+MAX_SPEED = {MAX_SPEED}              # S_m (m/s): every command is bounded to it (R2)
+SAFE_RANGE = {SAFE_RANGE}             # SSR (m): a parent waits while a child is farther
+GAIN = {GAIN}                   # Eq. (4) gain (1/s)
+MODE = {mode!r}         # Eq. (4): v = GAIN (q_parent - q), or constant speed
+EPS = {EPS}                    # the paper's meeting radius eps (m), reported only
+REACH = {REACH}                  # hand-over radius of the realizable rule (m)
+SPACING = {SPACING}                # ring spacing d of the realizable stop radius (m)
+SAFETY_RADIUS = {SAFETY_RADIUS}          # barrier: least distance of look-ahead points (m)
+BARRIER_GAIN = {BARRIER_GAIN}          # barrier gain
+PROJECTION_DISTANCE = {PROJECTION_DISTANCE}    # look-ahead distance of the unicycle map (m)
+BOUNDARY = np.array([{b0}, {b1}, {b2}, {b3}])  # barrier walls [x0, x1, y0, y1] (m): the scenario's arena
+ARENA = np.array([{t0}, {t1}, {t2}, {t3}])  # the testbed's arena (m), for the exit count
+MAX_STEPS = {max_steps}              # the loop's bound: k_max, at most 15 minutes
+WHEEL_RADIUS = 0.016           # GRITSbot (m), for the wheel-limit count only
+AXLE_LENGTH = 0.11             # GRITSbot (m)
+MAX_WHEEL_SPEED = 12.5         # rad/s
+COLLISION_OFFSET = 0.025       # the testbed's collision centre ahead of the axle (m)
+
+# start poses: [x (m), y (m), theta (rad)] of each axle centre; the look-ahead points
+# are the scenario's deployment
+INITIAL_POSES = {poses}
+
+# the groups and their shortest-path trees (Algorithm 3 and Eq. 2-3 on the start graph)
+LEADERS = {leaders}
+PARENT = {parent}  # -1: a leader
+ROOT = {root}  # each robot's leader
+
+
+# ---------------------------------------------------------------- controller --
+# Copied from rendezvous.export.robotarium_runtime (tested equal to the library's
+# Algorithm 2, speed bound and realizable meeting rule).
+
+{runtime}
+
+
+# ---------------------------------------------------------------- experiment --
+def main():
+    si_to_uni, uni_to_si = create_si_to_uni_mapping(projection_distance=PROJECTION_DISTANCE)
+    barrier = create_si_barrier_certificate_with_boundary(
+        safety_radius=SAFETY_RADIUS, barrier_gain=BARRIER_GAIN, magnitude_limit=MAX_SPEED,
+        boundary_points=BOUNDARY)
+    r = robotarium.Robotarium(number_of_robots=N, show_figure=True,
+                              initial_conditions=INITIAL_POSES.T.copy(),
+                              sim_in_real_time=True)
+    ids = np.arange(N)
+    counted, radius = stop_radii(ROOT, LEADERS, SPACING)
+    parent = PARENT.copy()
+
+    poses = np.full((MAX_STEPS + 1, N, 3), np.nan)
+    points = np.full((MAX_STEPS + 1, N, 2), np.nan)
+    parents = np.full((MAX_STEPS + 1, N), -1, dtype=np.int64)
+    lyapunov = np.full(MAX_STEPS + 1, np.nan)
+    wheel_saturated_steps = 0
+    k_meet_paper = -1
+    k_meet_realizable = -1
+
+    x = r.get_poses()                                  # 3 x N [x; y; theta]
+    q = uni_to_si(x).T                                 # (N, 2) look-ahead points
+    poses[0], points[0], parents[0] = x.T, q, parent
+    lyapunov[0] = leader_distances(q, counted, ROOT).sum()
+    k = 0
+    while k < MAX_STEPS:
+        k += 1
+        # 1. Algorithm 2 on the look-ahead points q(k-1); hand-overs within REACH
+        v, new_parent = hierarchical_step(q, parent, SAFE_RANGE, GAIN, MODE, MAX_SPEED,
+                                          DT, REACH)
+        # 2. the speed bound S_m (R2)
+        v = bound_speed(v, MAX_SPEED)
+        # 3. the barrier certificate: the closest commands that keep robots apart
+        dxi = barrier(v.T.copy(), q.T.copy())
+        # 4. to unicycle commands; the testbed clips each wheel and moves one step
+        dxu = si_to_uni(dxi, x)
+        wheels = np.abs(np.vstack([2 * dxu[0] - AXLE_LENGTH * dxu[1],
+                                   2 * dxu[0] + AXLE_LENGTH * dxu[1]]) / (2 * WHEEL_RADIUS))
+        wheel_saturated_steps += bool(np.any(wheels > MAX_WHEEL_SPEED))
+        r.set_velocities(ids, dxu)
+        r.step()
+        # 5. the hand-overs decided in step 1 take effect (R7)
+        parent = new_parent
+        # 6. measure q(k) and stop by the realizable meeting rule
+        x = r.get_poses()
+        q = uni_to_si(x).T
+        poses[k], points[k], parents[k] = x.T, q, parent
+        d = leader_distances(q, counted, ROOT)
+        lyapunov[k] = d.sum()
+        if k_meet_paper < 0 and (d.size == 0 or d.max() <= EPS):
+            k_meet_paper = k
+        if realizable_met(q, counted, ROOT, radius):
+            k_meet_realizable = k
+            break
+    # stop the robots: one last step at zero velocity (every get_poses has its step)
+    r.set_velocities(ids, np.zeros((2, N)))
+    r.step()
+
+    poses, points, parents, lyapunov = poses[:k + 1], points[:k + 1], parents[:k + 1], lyapunov[:k + 1]
+    centres = poses[:, :, :2] + COLLISION_OFFSET * np.stack(
+        [np.cos(poses[:, :, 2]), np.sin(poses[:, :, 2])], axis=2)
+    outside = ((poses[:, :, 0] < ARENA[0]) | (poses[:, :, 0] > ARENA[1])
+               | (poses[:, :, 1] < ARENA[2]) | (poses[:, :, 1] > ARENA[3]))
+    metrics = np.array([(
+        k, k_meet_realizable > 0, k_meet_realizable, k_meet_paper,
+        min(pair_distance_min(p[:, :2]) for p in poses),
+        min(pair_distance_min(c) for c in centres),
+        int(outside.any(axis=0).sum()), wheel_saturated_steps, lyapunov[-1],
+    )], dtype=[("steps", "i8"), ("terminated", "?"), ("k_meet_realizable", "i8"),
+               ("k_meet_paper", "i8"), ("min_pair_distance", "f8"),
+               ("min_collision_center_distance", "f8"), ("arena_exits", "i8"),
+               ("wheel_saturated_steps", "i8"), ("lyapunov", "f8")])
+    np.save("rendezvous_poses.npy", poses)
+    np.save("rendezvous_points.npy", points)
+    np.save("rendezvous_parents.npy", parents)
+    np.save("rendezvous_metrics.npy", metrics)
+    print(f"rendezvous: {{'gathered' if k_meet_realizable > 0 else 'stopped'}} after {{k}} "
+          f"steps ({{k * DT:.1f}} s)")
+    r.debug()
+
+
+if __name__ == "__main__":
+    main()
+'''
+
+
+def render_script(plan: _Plan, script_name: str = "experiment.py") -> str:
+    """The experiment script's text for a checked plan (see the module docstring)."""
+    from .. import __version__
+
+    p = plan.params
+    b = plan.boundary
+    t = TESTBED["arena"]
+    gathered = (f"gathers after {plan.steps} steps ({plan.steps * TESTBED['time_step']:.1f} s)"
+                if plan.converged else
+                f"does not gather within {plan.steps} steps")
+    return _TEMPLATE.format(
+        name=plan.name, seed=plan.seed, version=__version__, rps=RPS_VERSION,
+        script=script_name, n=plan.poses.shape[0], l=_num(p["PROJECTION_DISTANCE"]),
+        r_s=_num(p["SAFETY_RADIUS"]), max_steps=plan.max_steps, gathered=gathered,
+        mode=plan.mode, **{k: _num(v) for k, v in p.items()},
+        b0=_num(b[0]), b1=_num(b[1]), b2=_num(b[2]), b3=_num(b[3]),
+        t0=_num(t[0]), t1=_num(t[1]), t2=_num(t[2]), t3=_num(t[3]),
+        poses=_rows(plan.poses, "robot"), leaders=_ints(plan.leaders),
+        parent=_ints(plan.parent), root=_ints(plan.root), runtime=_runtime_source(),
+    )
+
+
+def export_robotarium(scenario, out, seed: int | None = None, progress=None) -> RobotariumExport:
+    """Write a Robotarium experiment script for a scenario (issue 9 item 5).
+
+    Parameters
+    ----------
+    scenario : str, Path, dict or Scenario
+        A scenario file, preset name or model.
+    out : str or Path
+        The script to write (written atomically).
+    seed : int, optional
+        The run's seed (default: the scenario's).
+    progress : callable, optional
+        ``progress(done, total, phase=...)`` during the set-up and the project's own run
+        of the scenario (phase ``"simulate"``).
+
+    Returns
+    -------
+    RobotariumExport
+
+    Raises
+    ------
+    ExportError
+        See :func:`check_scenario` and :func:`check_export`; and an estimated experiment
+        longer than the testbed's 15 minutes.
+    """
+    from ..io import atomic_write_text
+
+    out = Path(out)
+    plan = _plan(scenario, seed, progress)
+    atomic_write_text(out, render_script(plan, out.name))
+    return RobotariumExport(path=out, n_robots=int(plan.poses.shape[0]), steps=plan.steps,
+                            converged=plan.converged,
+                            duration=plan.steps * TESTBED["time_step"],
+                            max_steps=plan.max_steps)

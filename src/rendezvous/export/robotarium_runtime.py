@@ -1,0 +1,159 @@
+"""The controller an exported Robotarium experiment runs, numpy only (issue 9 item 5).
+
+:func:`rendezvous.export.robotarium.export_robotarium` copies the source of these
+functions (``inspect.getsource``) into the script it writes, so the script needs only
+numpy and ``rps``; nothing here imports from :mod:`rendezvous`.  The tests prove each
+function equal to the library's own logic: :func:`hierarchical_step` to
+:class:`rendezvous.controllers.Hierarchical` (Algorithm 2, R7-R10), :func:`bound_speed`
+to :func:`rendezvous.controllers.base.saturate` (R2), :func:`stop_radii` and
+:func:`realizable_met` to the engine's realizable meeting rule, and the whole script, run
+against the ``rps`` stand-in, to the project's unicycle + barrier run of the same scenario
+and seed.
+
+Positions are the look-ahead points in world coordinates, ``(N, 2)`` as everywhere in
+the project (the script transposes ``rps``' ``2 x N`` arrays at the boundary).  The
+library's controller works in each robot's own frame (Remark 1); relative positions
+rotated into a frame and the command rotated back give the same vectors up to rounding,
+so the world-frame form here is the same control law.
+
+References
+----------
+Algorithm 2 and Eq. (4); SEMANTICS R2, R3, R7-R10; ``docs/semantics.md`` ("The
+realizable meeting rule"); issue 9 items 4-5.
+"""
+
+import numpy as np
+
+
+def hierarchical_step(q, parent, safe_range, gain, mode, max_speed, dt, handover_radius):
+    """One step of Algorithm 2 for every robot at once, on world-frame points.
+
+    Every robot with a parent tracks it (Eq. 4); a robot with a child farther than
+    ``safe_range`` (SSR) waits (is blocked, R8, strict ``>``); roots stand still (R10).
+    A robot that may move and is closer than ``handover_radius`` to a parent that is not
+    a root hands over to its grandparent, ``p(u) <- p(p(u))`` (R9, strict ``<``); the new
+    tree acts from the next step (R7).
+
+    Parameters
+    ----------
+    q : ndarray, shape (N, 2)
+        The controlled (look-ahead) points ``q(k)``.
+    parent : ndarray of int, shape (N,)
+        ``p(u)``, ``-1`` for a root.
+    safe_range : float
+        SSR (m).
+    gain : float
+        Eq. (4) gain (1/s, R3).
+    mode : {"proportional", "constant_speed"}
+        ``v = gain (q_p - q_u)``, or ``S_m`` along the bearing to the parent without
+        overshooting it in one step.
+    max_speed, dt : float
+        ``S_m`` (m/s) and the time step (s), read by ``constant_speed`` only.
+    handover_radius : float
+        ``eps`` under the paper's rule, ``reach`` under the realizable rule (m).
+
+    Returns
+    -------
+    v : ndarray, shape (N, 2)
+        Commanded velocities before the speed bound.
+    new_parent : ndarray of int, shape (N,)
+        The tree of the next step.
+    """
+    n = parent.shape[0]
+    me = np.arange(n)
+    has = parent >= 0
+    ps = np.where(has, parent, me)  # a root is linked to itself: it senses a zero vector
+    has_grand = np.where(has, parent[ps], -1) >= 0
+    rel = q.take(ps, axis=0) - q.take(me, axis=0)  # each robot's parent, relative
+    x = rel[:, 0]
+    y = rel[:, 1]
+    dist = np.sqrt(x * x + y * y)
+    far = dist > safe_range  # R8: a child strictly farther than SSR blocks its parent
+    blocked = np.zeros(n, dtype=bool)
+    blocked[ps[far]] = True
+    go = has & ~blocked
+    if mode == "proportional":
+        factor = go * gain
+    else:
+        speed = np.minimum(max_speed, dist / dt)
+        factor = go * (speed / np.maximum(dist, 1e-300))
+    v = rel * factor[:, None]
+    hand = go & has_grand & (dist < handover_radius)  # R9, never past a root
+    new_parent = parent.copy()
+    new_parent[hand] = parent[ps[hand]]
+    return v, new_parent
+
+
+def bound_speed(v, max_speed):
+    """Scale each row of ``v`` to norm at most ``max_speed`` (the "Bounding" line, R2).
+
+    Parameters
+    ----------
+    v : ndarray, shape (N, 2)
+    max_speed : float
+
+    Returns
+    -------
+    ndarray, shape (N, 2)
+    """
+    x = v[:, 0]
+    y = v[:, 1]
+    speed = np.sqrt(x * x + y * y)
+    scale = np.minimum(1.0, max_speed / np.maximum(speed, 1e-300))
+    return v * scale[:, None]
+
+
+def stop_radii(root, leaders, spacing):
+    """The realizable rule's stop radius of every counted robot, ``R(n_m) = d K(n_m)``.
+
+    ``n_m`` is the number of members of robot ``u``'s group besides its leader, and
+    ``K(n)`` the least ``K >= 1`` with ``3 K (K + 1) >= n``: hexagonal rings at spacing
+    ``d`` around the leader hold 6, 12, 18, ... robots.
+
+    Parameters
+    ----------
+    root : ndarray of int, shape (N,)
+        Each robot's leader (its tree's root).
+    leaders : ndarray of int, shape (M,)
+    spacing : float
+        ``d`` (m).
+
+    Returns
+    -------
+    counted : ndarray of int, shape (C,)
+        The robots the rule counts (every non-leader with a leader).
+    radius : ndarray, shape (C,)
+        Their stop radii.
+    """
+    n = root.shape[0]
+    is_leader = np.zeros(n, dtype=bool)
+    is_leader[leaders] = True
+    counted = np.flatnonzero(~is_leader & (root >= 0))
+    members = np.bincount(root[counted], minlength=n)[root[counted]]
+    # K(n) = 1 + the number of rings K >= 1 with 3 K (K + 1) < n (integers, exact)
+    rings = np.arange(1, int(np.sqrt(max(n, 1))) + 2)
+    k = 1 + (3 * rings * (rings + 1) < members[:, None]).sum(axis=1)
+    return counted, spacing * k
+
+
+def leader_distances(q, counted, root):
+    """Distance of each counted robot to its leader, ``(C,)`` (Eq. 13's terms)."""
+    d = q.take(counted, axis=0) - q.take(root[counted], axis=0)
+    x = d[:, 0]
+    y = d[:, 1]
+    return np.sqrt(x * x + y * y)
+
+
+def realizable_met(q, counted, root, radius):
+    """Whether every counted robot is within its stop radius of its leader (``<=``)."""
+    return bool(np.all(leader_distances(q, counted, root) <= radius))
+
+
+def pair_distance_min(xy):
+    """The smallest distance between two of the points ``xy`` (N, 2); ``inf`` for N < 2."""
+    n = xy.shape[0]
+    if n < 2:
+        return np.inf
+    i, j = np.triu_indices(n, 1)
+    d = xy[i] - xy[j]
+    return float(np.sqrt((d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]).min()))

@@ -1,0 +1,375 @@
+"""``rendezvous export robotarium`` (issue 9 item 5): the exported controller is the
+library's, the refusals, and the generated script run against the ``rps`` stand-in as CI
+runs it (call order, no collision, no exit, stopped by the realizable rule, saved files,
+and the same trajectory as the project's own unicycle + barrier run)."""
+
+from __future__ import annotations
+
+import ast
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from rendezvous.cli import app
+from rendezvous.controllers import Hierarchical
+from rendezvous.controllers.base import Observation, Problem, saturate
+from rendezvous.export import robotarium as rx
+from rendezvous.export import robotarium_runtime as runtime
+from rendezvous.sensing import Frames, Sensor
+
+STANDIN = Path(__file__).resolve().parent / "rps_standin"
+
+#: A small Robotarium scenario of our own (the presets come from helper H): 8 robots,
+#: two groups, unicycles behind barriers, the realizable meeting rule.
+SCENARIO = {
+    "name": "export_test",
+    "seed": 4,
+    "arena": {"x": [-1.6, 1.6], "y": [-1.0, 1.0]},
+    "robots": {"count": 8, "max_speed": 0.1, "sensing_range": 0.9,
+               "deployment": {"kind": "explicit", "positions": [
+                   [-1.0, -0.5], [-0.6, -0.3], [-0.3, -0.6], [-0.2, 0.0],
+                   [0.3, 0.1], [0.7, 0.4], [1.0, 0.0], [0.6, -0.4]]}},
+    "leaders": {"count": 2},
+    "controller": {"name": "hierarchical", "safe_range": 0.6},
+    "dynamics": {"model": "unicycle"},
+    "safety": {"barrier": True},
+    "meeting": {"rule": "realizable"},
+    "k_max": 4000,
+}
+
+
+def scenario(**changes):
+    s = json.loads(json.dumps(SCENARIO))
+    for key, value in changes.items():
+        *path, last = key.split(".")
+        d = s
+        for p in path:
+            d = d.setdefault(p, {})
+        if value is None:
+            d.pop(last, None)
+        else:
+            d[last] = value
+    return s
+
+
+# ------------------------------------------------ the controller is the library's --
+def random_forest(rng, n, m):
+    """A random forest: robot i > 0 hangs below a robot with a smaller index; m roots."""
+    parent = np.array([-1] + [int(rng.integers(0, i)) for i in range(1, n)])
+    roots = rng.choice(np.arange(1, n), size=m - 1, replace=False)
+    parent[roots] = -1
+    root = np.arange(n)
+    for i in range(n):  # children have larger indices than parents
+        if parent[i] >= 0:
+            root[i] = root[parent[i]]
+    return parent, root, np.flatnonzero(parent < 0)
+
+
+def library_step(q, parent, root, leaders, frames, *, safe_range, gain, mode, reach,
+                 max_speed=0.1, dt=0.033):
+    ctrl = Hierarchical(safe_range=safe_range, gain=gain, mode=mode)
+    n = q.shape[0]
+    ctrl.reset(Problem(n_robots=n, leaders=leaders, dt=dt, max_speed=max_speed,
+                       sensing_range=0.9, merge_radius=0.1, reach=reach),
+               np.random.default_rng(0))
+    sensor = Sensor(0.9, frames)
+    sensor.update(q)
+    is_leader = np.zeros(n, dtype=bool)
+    is_leader[leaders] = True
+    cmd = ctrl.step(Observation(1, sensor, parent, root, np.ones(n, dtype=bool), is_leader))
+    v, _ = saturate(sensor.to_world(cmd.velocity), max_speed)
+    return v, parent if cmd.new_parent is None else cmd.new_parent
+
+
+@pytest.mark.parametrize("mode", ["proportional", "constant_speed"])
+def test_exported_algorithm2_equals_the_library_controller(mode):
+    rng = np.random.default_rng(11)
+    hand_overs = blocked_seen = 0
+    for trial in range(200):
+        n = int(rng.integers(2, 21))
+        m = int(rng.integers(1, min(n, 4) + 1))
+        parent, root, leaders = random_forest(rng, n, m)
+        q = rng.uniform(-0.6, 0.6, (n, 2))
+        kw = dict(safe_range=float(rng.uniform(0.2, 0.6)), gain=float(rng.uniform(0.5, 2)),
+                  mode=mode, reach=float(rng.uniform(0.1, 0.5)))
+        want_v, want_parent = library_step(q, parent, root, leaders, None, **kw)
+        v, new_parent = runtime.hierarchical_step(
+            q, parent, kw["safe_range"], kw["gain"], mode, 0.1, 0.033, kw["reach"])
+        v = runtime.bound_speed(v, 0.1)
+        # aligned frames: the same arithmetic, bit for bit
+        assert np.array_equal(v, want_v)
+        assert np.array_equal(new_parent, want_parent)
+        # frames that turn with each robot (a unicycle's body frame, random origins):
+        # the same law up to rounding
+        frames = Frames(theta=rng.uniform(-np.pi, np.pi, n), origin=rng.uniform(-2, 2, (n, 2)))
+        turned_v, turned_parent = library_step(q, parent, root, leaders, frames, **kw)
+        np.testing.assert_allclose(v, turned_v, rtol=0, atol=1e-13)
+        assert np.array_equal(new_parent, turned_parent)
+        hand_overs += int((new_parent != parent).sum())
+        blocked_seen += int((np.abs(v).sum(axis=1) == 0).sum() > m)
+    assert hand_overs > 50 and blocked_seen > 20  # the instances exercise both branches
+
+
+def test_bound_speed_is_the_library_saturation():
+    v = np.random.default_rng(2).normal(0, 0.2, (50, 2))
+    v[3] = 0.0
+    assert np.array_equal(runtime.bound_speed(v, 0.1), saturate(v, 0.1)[0])
+
+
+def test_stop_radii_are_the_engine_meeting_rule():
+    from rendezvous.sim.meeting import MeetingRule, ring_count
+
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        n = int(rng.integers(2, 60))
+        parent, root, leaders = random_forest(rng, n, int(rng.integers(1, min(n, 5) + 1)))
+        counted, radius = runtime.stop_radii(root, leaders, 0.25)
+        is_leader = np.zeros(n, dtype=bool)
+        is_leader[leaders] = True
+        assert np.array_equal(counted, np.flatnonzero(~is_leader))
+        rule = MeetingRule("realizable", reach=0.25, spacing=0.25)
+        assert np.array_equal(radius, rule.radii(root[counted], n))
+    members = np.arange(0, 200)
+    root = np.concatenate([[0], np.zeros(1, dtype=int)])  # noqa: F841 (shape check below)
+    for size in (1, 6, 7, 18, 19, 36, 37, 60, 61):
+        r = np.zeros(size + 1, dtype=np.intp)
+        _, radius = runtime.stop_radii(r, np.array([0]), 1.0)
+        assert radius.tolist() == [float(ring_count(size))] * size
+    assert members.size == 200
+
+
+def test_realizable_met_is_inclusive():
+    q = np.array([[0.0, 0.0], [0.25, 0.0], [0.0, 0.5]])
+    root = np.array([0, 0, 0])
+    assert runtime.realizable_met(q, np.array([1]), root, np.array([0.25]))
+    assert not runtime.realizable_met(q, np.array([1, 2]), root, np.array([0.25, 0.25]))
+
+
+def test_inlined_source_needs_only_numpy():
+    src = rx._runtime_source()
+    tree = ast.parse(src)
+    assert not [n for n in ast.walk(tree) if isinstance(n, (ast.Import, ast.ImportFrom))]
+    namespace = {"np": np, "__builtins__": __builtins__}
+    exec(compile(tree, "<inlined>", "exec"), namespace)  # numpy is all it needs
+    rng = np.random.default_rng(3)
+    parent, root, leaders = random_forest(rng, 12, 2)
+    q = rng.uniform(-0.5, 0.5, (12, 2))
+    got = namespace["hierarchical_step"](q, parent, 0.4, 1.0, "proportional", 0.1, 0.033, 0.3)
+    want = runtime.hierarchical_step(q, parent, 0.4, 1.0, "proportional", 0.1, 0.033, 0.3)
+    assert all(np.array_equal(g, w) for g, w in zip(got, want))
+    counted, radius = namespace["stop_radii"](root, leaders, 0.25)
+    assert namespace["realizable_met"](q, counted, root, radius) in (True, False)
+    assert namespace["pair_distance_min"](q) == runtime.pair_distance_min(q)
+
+
+# ------------------------------------------------------------------- refusals --
+def poses_row(n, spacing=0.3):
+    x = np.linspace(-spacing * (n - 1) / 2, spacing * (n - 1) / 2, n) if n > 1 else np.zeros(1)
+    poses = np.column_stack([x, np.zeros(n), np.zeros(n)])
+    points = poses[:, :2] + [0.05, 0.0]
+    return poses, points
+
+
+def test_check_export_accepts_a_valid_start():
+    poses, points = poses_row(5)
+    rx.check_export(poses, points, safety_radius=0.2)
+
+
+@pytest.mark.parametrize("case, message", [
+    ("too_many", "21 robots: the testbed has 20"),
+    ("outside", "robot 0 starts at (1.55, 0) m, outside the testbed's arena"),
+    ("margin", "less the start margin 0.1 m"),
+    ("close", "robots 1 and 2 start 0.15 m apart, closer than the safety distance 0.2 m"),
+    ("collision", "collision centres"),
+    ("nan_pose", "robot 2's start pose"),
+    ("nan_parameter", "SAFE_RANGE is nan"),
+])
+def test_check_export_refusals(case, message):
+    poses, points = poses_row(4)
+    radius = 0.2
+    params = {"SAFE_RANGE": 0.5}
+    if case == "too_many":
+        poses, points = np.zeros((21, 3)), np.zeros((21, 2))
+        poses[:, 0] = points[:, 0] = np.linspace(-1.4, 1.4, 21)
+        poses[:, 1] = points[:, 1] = np.tile([-0.5, 0.5], 11)[:21]
+    elif case == "outside":
+        poses = np.array([[1.55, 0.0, 0.0]])
+        points = np.array([[1.6, 0.0]])
+    elif case == "margin":
+        poses[0, 1] = -0.95
+    elif case == "close":
+        poses[2, 0] = poses[1, 0] + 0.15
+        points = poses[:, :2] + [0.05, 0.0]
+    elif case == "collision":
+        # look-ahead points 0.2 m apart but facing each other: centres 0.15 m apart
+        # only with a smaller safety radius
+        poses = np.array([[0.0, 0.0, 0.0], [0.16, 0.0, np.pi]])
+        points = np.array([[0.05, 0.0], [0.11, 0.0]])
+        radius = 0.05
+    elif case == "nan_pose":
+        poses[2, 2] = np.nan
+    elif case == "nan_parameter":
+        params["SAFE_RANGE"] = float("nan")
+    with pytest.raises(rx.ExportError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        rx.check_export(poses, points, safety_radius=radius, parameters=params)
+
+
+@pytest.mark.parametrize("changes, message", [
+    ({"controller.name": "consensus", "controller.safe_range": None},
+     "controller 'consensus' is not exported"),
+    ({"obstacles": {"polygons": [[[0.0, 0.6], [0.2, 0.6], [0.2, 0.8]]]}}, "obstacles"),
+    ({"events": [{"t": 10, "kind": "comm_fault", "robot": 1}]}, "event"),
+    ({"dynamics": {"model": "single_integrator"}}, "the testbed's robots are unicycles"),
+    ({"dynamics.wheel_radius": 0.02}, "dynamics.wheel_radius is 0.02"),
+    ({"safety": {"barrier": False}}, "must never touch"),
+    ({"meeting": {"rule": "paper"}}, "set 'meeting: {rule: realizable}'"),
+    ({"dt": 0.05}, "set 'dt: 0.033'"),
+    ({"sensing": {"model": "noisy", "range_std": 0.01}}, "sensing.model 'noisy'"),
+    ({"arena": {"x": [-2.0, 2.0], "y": [-1.0, 1.0]}}, "reaches outside the testbed"),
+])
+def test_scenarios_the_script_cannot_reproduce_are_refused(tmp_path, changes, message):
+    with pytest.raises(rx.ExportError, match=message.replace("(", r"\(").replace("{", r"\{")):
+        rx.export_robotarium(scenario(**changes), tmp_path / "x.py")
+    assert not (tmp_path / "x.py").exists()
+
+
+def test_herding_is_refused(tmp_path):
+    s = scenario(herding={"goals": [[0.5, 0.5], [-0.5, 0.5]], "start": 5})
+    with pytest.raises(rx.ExportError, match="herding"):
+        rx.export_robotarium(s, tmp_path / "x.py")
+
+
+def test_start_poses_too_close_to_a_wall_are_refused_on_the_command_line(tmp_path):
+    s = scenario()
+    s["robots"]["deployment"]["positions"][0] = [-0.9, -0.93]
+    path = tmp_path / "s.yaml"
+    path.write_text(json.dumps(s))
+    res = CliRunner().invoke(app, ["export", "robotarium", str(path), "--out",
+                                   str(tmp_path / "x.py"), "--no-progress"])
+    assert res.exit_code == 2
+    lines = [ln for ln in res.output.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error: robot 0 starts at"), res.output
+    assert not (tmp_path / "x.py").exists()
+
+
+def test_more_than_twenty_robots_refused_before_simulating(tmp_path):
+    s = scenario(**{"robots.count": 21, "robots.deployment": {"kind": "grid", "spacing": 0.3}})
+    with pytest.raises(rx.ExportError, match="21 robots: the testbed has 20"):
+        rx.export_robotarium(s, tmp_path / "x.py")
+
+
+def test_an_experiment_over_fifteen_minutes_is_refused(tmp_path, monkeypatch):
+    # the project's own run gathers after some hundred steps; against a 5 s testbed
+    # limit that is too long
+    monkeypatch.setitem(rx.TESTBED, "max_seconds", 5.0)
+    with pytest.raises(rx.ExportError, match=r"gathers after \d+ steps x 0.033 s = .* "
+                                             "minutes, over the testbed's 15 minutes"):
+        rx.export_robotarium(scenario(), tmp_path / "x.py")
+    assert not (tmp_path / "x.py").exists()
+
+
+# ---------------------------------------------------- the script, as CI runs it --
+def run_script(path: Path, cwd: Path):
+    env = {**os.environ, "PYTHONPATH": str(STANDIN),
+           "RPS_STANDIN_REPORT": str(cwd / "report.json"),
+           "RPS_STANDIN_POSES": str(cwd / "standin_poses.npy")}
+    proc = subprocess.run([sys.executable, str(path)], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    return proc, json.loads((cwd / "report.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory):
+    """The test scenario exported on the command line and run against the stand-in."""
+    tmp = tmp_path_factory.mktemp("robotarium")
+    (tmp / "s.yaml").write_text(json.dumps(SCENARIO))
+    res = CliRunner().invoke(app, ["export", "robotarium", str(tmp / "s.yaml"), "--out",
+                                   str(tmp / "experiment.py"), "--no-progress"])
+    assert res.exit_code == 0, res.output
+    proc, report = run_script(tmp / "experiment.py", tmp)
+    return tmp, res.output, proc, report
+
+
+def test_export_prints_the_estimated_duration(exported):
+    _tmp, output, _proc, _report = exported
+    assert "8 robots, estimated experiment" in output
+    assert "steps x 0.033 s; gathers at k =" in output
+
+
+def test_the_script_passes_the_standin_as_ci_runs_it(exported):
+    tmp, _output, proc, report = exported
+    assert "Your script will run on the Robotarium!" in proc.stdout
+    assert report["will_run"] and report["hard_errors"] == 0
+    assert "robots_too_close" not in report["errors"]
+    assert "robots_outside_boundaries" not in report["errors"]
+    assert report["show_figure"] is True and report["sim_in_real_time"] is True
+    calls = report["calls"]
+    # set-up, then per step exactly one get_poses before each step, then debug last
+    head = calls[:3]
+    assert set(head) == {"create_si_to_uni_mapping",
+                         "create_si_barrier_certificate_with_boundary", "Robotarium"}
+    assert "barrier_default_boundary" not in calls
+    assert calls[-1] == "debug" and calls.count("debug") == 1
+    loop = [c for c in calls[3:-1]]
+    steps = [i for i, c in enumerate(loop) if c == "step"]
+    gets = [i for i, c in enumerate(loop) if c == "get_poses"]
+    assert len(gets) == len(steps) == report["iterations"]
+    assert all(g < s for g, s in zip(gets, steps))
+    assert all(s < g for s, g in zip(steps, gets[1:]))  # one get_poses per step, alternating
+    for name in ("uni_to_si", "barrier_certificate", "si_to_uni", "set_velocities"):
+        assert name in loop
+    for f in rx.OUTPUT_FILES:
+        assert (tmp / f).exists(), f
+    metrics = np.load(tmp / "rendezvous_metrics.npy")
+    assert metrics["terminated"][0]  # stopped by the realizable rule, not by MAX_STEPS
+    assert metrics["k_meet_realizable"][0] == metrics["steps"][0]
+    assert metrics["arena_exits"][0] == 0
+    assert metrics["min_collision_center_distance"][0] > 0.135
+    # the loop's steps plus the final zero-velocity step
+    assert report["iterations"] == metrics["steps"][0] + 1
+
+
+def test_the_script_reproduces_the_projects_run(exported):
+    """Same trajectory as the project's unicycle + barrier + realizable run, to 1e-9."""
+    import rendezvous as rv
+
+    tmp, _output, _proc, _report = exported
+    result = rv.run(SCENARIO)
+    poses = np.load(tmp / "rendezvous_poses.npy")
+    points = np.load(tmp / "rendezvous_points.npy")
+    parents = np.load(tmp / "rendezvous_parents.npy")
+    metrics = np.load(tmp / "rendezvous_metrics.npy")
+    assert result.converged and result.k_stop == metrics["steps"][0]
+    assert poses.shape == result.poses.shape
+    np.testing.assert_allclose(poses, result.poses, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(points, result.trajectory, rtol=0, atol=1e-9)
+    assert np.array_equal(parents[-1], result.final_parent)
+    # the stand-in's own pose record is what the script saved (plus the stopping step)
+    standin = np.load(tmp / "standin_poses.npy")
+    assert np.array_equal(standin[:-1].transpose(0, 2, 1), poses)
+    assert np.array_equal(standin[-1, :2], standin[-2, :2])
+
+
+def test_the_script_is_readable_and_self_contained(exported):
+    tmp = exported[0]
+    text = (tmp / "experiment.py").read_text()
+    assert "Algorithm 2" in text and "rps 2.1.0" in text
+    assert "boundary_points=BOUNDARY" in text
+    assert "BOUNDARY = np.array([-1.6, 1.6, -1.0, 1.0])" in text
+    imports = [ln for ln in text.splitlines() if ln.startswith(("import ", "from "))]
+    assert imports == [
+        "import numpy as np",
+        "import rps.robotarium as robotarium",
+        "from rps.utilities.barrier_certificates import create_si_barrier_certificate_with_boundary",
+        "from rps.utilities.transformations import create_si_to_uni_mapping",
+    ]
+    assert text.count("r.get_poses()") == 2 and text.count("r.debug()") == 1
+    params = text.index("# -- parameters") if "# -- parameters" in text else text.index("parameters --")
+    assert params < text.index("def hierarchical_step")
