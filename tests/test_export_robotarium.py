@@ -351,6 +351,14 @@ def test_the_script_reproduces_the_projects_run(exported):
     np.testing.assert_allclose(poses, result.poses, rtol=0, atol=1e-9)
     np.testing.assert_allclose(points, result.trajectory, rtol=0, atol=1e-9)
     assert np.array_equal(parents[-1], result.final_parent)
+    # the figures the script saves are the project's (None: never held -> -1)
+    m = metrics[0]
+    assert m["k_meet_realizable"] == result.k_meet_realizable
+    assert m["k_meet_paper"] == (-1 if result.k_meet_paper is None else result.k_meet_paper)
+    assert m["arena_exits"] == result.arena_exits == 0
+    assert m["wheel_saturated_steps"] == result.wheel_saturated_steps
+    assert abs(m["min_pair_distance"] - result.min_pair_distance) < 1e-9
+    assert abs(m["min_collision_center_distance"] - result.min_collision_center_distance) < 1e-9
     # the stand-in's own pose record is what the script saved (plus the stopping step)
     standin = np.load(tmp / "standin_poses.npy")
     assert np.array_equal(standin[:-1].transpose(0, 2, 1), poses)

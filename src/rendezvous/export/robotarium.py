@@ -402,25 +402,7 @@ from rps.utilities.barrier_certificates import create_si_barrier_certificate_wit
 from rps.utilities.transformations import create_si_to_uni_mapping
 
 # ---------------------------------------------------------------- parameters --
-N = {n}                        # robots
-DT = {DT}                    # s per r.step() (the testbed's time step)
-MAX_SPEED = {MAX_SPEED}              # S_m (m/s): every command is bounded to it (R2)
-SAFE_RANGE = {SAFE_RANGE}             # SSR (m): a parent waits while a child is farther
-GAIN = {GAIN}                   # Eq. (4) gain (1/s)
-MODE = {mode!r}         # Eq. (4): v = GAIN (q_parent - q), or constant speed
-EPS = {EPS}                    # the paper's meeting radius eps (m), reported only
-REACH = {REACH}                  # hand-over radius of the realizable rule (m)
-SPACING = {SPACING}                # ring spacing d of the realizable stop radius (m)
-SAFETY_RADIUS = {SAFETY_RADIUS}          # barrier: least distance of look-ahead points (m)
-BARRIER_GAIN = {BARRIER_GAIN}          # barrier gain
-PROJECTION_DISTANCE = {PROJECTION_DISTANCE}    # look-ahead distance of the unicycle map (m)
-BOUNDARY = np.array([{b0}, {b1}, {b2}, {b3}])  # barrier walls [x0, x1, y0, y1] (m): the scenario's arena
-ARENA = np.array([{t0}, {t1}, {t2}, {t3}])  # the testbed's arena (m), for the exit count
-MAX_STEPS = {max_steps}              # the loop's bound: k_max, at most 15 minutes
-WHEEL_RADIUS = 0.016           # GRITSbot (m), for the wheel-limit count only
-AXLE_LENGTH = 0.11             # GRITSbot (m)
-MAX_WHEEL_SPEED = 12.5         # rad/s
-COLLISION_OFFSET = 0.025       # the testbed's collision centre ahead of the axle (m)
+{parameters}
 
 # start poses: [x (m), y (m), theta (rad)] of each axle centre; the look-ahead points
 # are the scenario's deployment
@@ -526,13 +508,41 @@ if __name__ == "__main__":
 '''
 
 
+def _parameter_block(plan: _Plan) -> str:
+    p = {k: _num(v) for k, v in plan.params.items()}
+    b = ", ".join(_num(v) for v in plan.boundary)
+    t = ", ".join(_num(v) for v in TESTBED["arena"])
+    rows = [
+        ("N", str(plan.poses.shape[0]), "robots"),
+        ("DT", p["DT"], "s per r.step() (the testbed's time step)"),
+        ("MAX_SPEED", p["MAX_SPEED"], "S_m (m/s): every command is bounded to it (R2)"),
+        ("SAFE_RANGE", p["SAFE_RANGE"], "SSR (m): a parent waits while a child is farther"),
+        ("GAIN", p["GAIN"], "Eq. (4) gain (1/s)"),
+        ("MODE", repr(plan.mode), "Eq. (4): v = GAIN (q_parent - q), or constant speed"),
+        ("EPS", p["EPS"], "the paper's meeting radius eps (m): k_meet_paper only"),
+        ("REACH", p["REACH"], "realizable rule: hand over to the grandparent within (m)"),
+        ("SPACING", p["SPACING"], "realizable rule: ring spacing d of the stop radius (m)"),
+        ("SAFETY_RADIUS", p["SAFETY_RADIUS"], "barrier: least distance of look-ahead points (m)"),
+        ("BARRIER_GAIN", p["BARRIER_GAIN"], "barrier gain"),
+        ("PROJECTION_DISTANCE", p["PROJECTION_DISTANCE"], "look-ahead point ahead of the axle (m)"),
+        ("BOUNDARY", f"np.array([{b}])", "barrier walls [x0, x1, y0, y1] (m): the arena"),
+        ("ARENA", f"np.array([{t}])", "the testbed's arena (m), for the exit count"),
+        ("MAX_STEPS", str(plan.max_steps), "the loop's bound: k_max, at most 15 minutes"),
+        ("WHEEL_RADIUS", _num(TESTBED["wheel_radius"]), "GRITSbot (m), for the wheel-limit count"),
+        ("AXLE_LENGTH", _num(TESTBED["axle_length"]), "GRITSbot (m)"),
+        ("MAX_WHEEL_SPEED", _num(TESTBED["max_wheel_speed"]), "rad/s, each wheel on its own"),
+        ("COLLISION_OFFSET", _num(TESTBED["collision_offset"]),
+         "the testbed's collision centre ahead of the axle (m)"),
+    ]
+    width = max(len(f"{k} = {v}") for k, v, _ in rows) + 2
+    return "\n".join(f"{k} = {v}".ljust(width) + f"# {c}" for k, v, c in rows)
+
+
 def render_script(plan: _Plan, script_name: str = "experiment.py") -> str:
     """The experiment script's text for a checked plan (see the module docstring)."""
     from .. import __version__
 
     p = plan.params
-    b = plan.boundary
-    t = TESTBED["arena"]
     gathered = (f"gathers after {plan.steps} steps ({plan.steps * TESTBED['time_step']:.1f} s)"
                 if plan.converged else
                 f"does not gather within {plan.steps} steps")
@@ -540,9 +550,7 @@ def render_script(plan: _Plan, script_name: str = "experiment.py") -> str:
         name=plan.name, seed=plan.seed, version=__version__, rps=RPS_VERSION,
         script=script_name, n=plan.poses.shape[0], l=_num(p["PROJECTION_DISTANCE"]),
         r_s=_num(p["SAFETY_RADIUS"]), max_steps=plan.max_steps, gathered=gathered,
-        mode=plan.mode, **{k: _num(v) for k, v in p.items()},
-        b0=_num(b[0]), b1=_num(b[1]), b2=_num(b[2]), b3=_num(b[3]),
-        t0=_num(t[0]), t1=_num(t[1]), t2=_num(t[2]), t3=_num(t[3]),
+        parameters=_parameter_block(plan),
         poses=_rows(plan.poses, "robot"), leaders=_ints(plan.leaders),
         parent=_ints(plan.parent), root=_ints(plan.root), runtime=_runtime_source(),
     )
