@@ -381,3 +381,58 @@ def test_the_script_is_readable_and_self_contained(exported):
     assert text.count("r.get_poses()") == 2 and text.count("r.debug()") == 1
     params = text.index("# -- parameters") if "# -- parameters" in text else text.index("parameters --")
     assert params < text.index("def hierarchical_step")
+
+
+def export_run_compare(tmp: Path, spec: dict, seed=None, converges=True):
+    """Export ``spec``, run the script on the stand-in, compare with the project's run."""
+    import rendezvous as rv
+
+    info = rx.export_robotarium(spec, tmp / "experiment.py", seed=seed)
+    _proc, report = run_script(tmp / "experiment.py", tmp)
+    assert report["will_run"], report["errors"]
+    result = rv.run(spec, seed=seed)
+    poses = np.load(tmp / "rendezvous_poses.npy")
+    assert result.converged == info.converged == converges
+    assert info.steps == (result.k_stop if converges else spec["k_max"])
+    assert poses.shape == result.poses.shape
+    np.testing.assert_allclose(poses, result.poses, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(np.load(tmp / "rendezvous_points.npy"), result.trajectory,
+                               rtol=0, atol=1e-9)
+    metrics = np.load(tmp / "rendezvous_metrics.npy")[0]
+    assert metrics["terminated"] == converges
+    assert metrics["steps"] == result.steps == report["iterations"] - 1
+    return info, poses, result
+
+
+def test_given_headings_and_constant_speed_mode(tmp_path):
+    headings = [0.3, -2.0, 3.0, 1.2, -0.4, 2.2, -1.5, 0.0]
+    spec = scenario(**{"dynamics.headings": headings, "controller.mode": "constant_speed"})
+    _info, poses, _result = export_run_compare(tmp_path, spec)
+    assert np.array_equal(poses[0, :, 2], headings)
+    # the start poses' look-ahead points are the deployment
+    q0 = poses[0, :, :2] + 0.05 * np.column_stack([np.cos(headings), np.sin(headings)])
+    np.testing.assert_allclose(q0, SCENARIO["robots"]["deployment"]["positions"], atol=1e-15)
+
+
+def test_the_seed_draws_the_engines_headings(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    a.mkdir()
+    b.mkdir()
+    _, poses_a, _ = export_run_compare(a, scenario(), seed=9)
+    _, poses_b, _ = export_run_compare(b, scenario(), seed=10)
+    assert not np.allclose(poses_a[0, :, 2], poses_b[0, :, 2])
+
+
+def test_twenty_robots_three_groups_that_do_not_gather(tmp_path):
+    """20 robots on a grid, three groups: behind the barriers two members of a group of
+    five stay outside its stop radius (robots blocked by robots), in the project's run
+    and in the script alike; the script ends at k_max, and the export says so."""
+    xs, ys = np.meshgrid([-0.8, -0.4, 0.0, 0.4, 0.8], [-0.6, -0.2, 0.2, 0.6])
+    spec = scenario(**{"robots.count": 20, "leaders.count": 3, "k_max": 1500,
+                       "robots.deployment.positions": np.column_stack(
+                           [xs.ravel(), ys.ravel()]).tolist()})
+    info, poses, result = export_run_compare(tmp_path, spec, converges=False)
+    assert info.n_robots == 20 and len(result.leaders) == 3
+    assert info.duration == pytest.approx(1500 * 0.033)
+    assert "does not gather within k_max = 1500" in info.summary()
+    assert result.min_collision_center_distance > 0.135
