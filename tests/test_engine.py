@@ -124,12 +124,18 @@ def test_stepping_by_hand_gives_the_result_of_run():
     assert np.array_equal(b.max_parent_distance, a.max_parent_distance)
 
 
-def _same(a: RunResult, b: RunResult) -> None:
-    """A determinism checker: every array and every summary key equal, bit for bit."""
+def _same(a: RunResult, b: RunResult, ignore=()) -> None:
+    """A determinism checker: every array and every summary key equal, bit for bit
+    (but the keys named in ``ignore``)."""
     from rendezvous.results import FLAT_NAMES
 
-    assert a.to_dict() == b.to_dict()
+    da, db = a.to_dict(), b.to_dict()
+    for key in ignore:
+        da.pop(key), db.pop(key)
+    assert da == db
     for name in FLAT_NAMES:
+        if name in ignore:
+            continue
         x, y = getattr(a, name), getattr(b, name)
         if isinstance(x, np.ndarray):
             assert x.dtype == y.dtype and np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), name
@@ -283,7 +289,8 @@ def test_the_engine_drives_a_dynamics_model_through_reset_and_step():
     r = sim.run()
     # q + dt v written out equals the engine's single integrator bit for bit, and the
     # model's own draws leave the run's stream (noisy sensing) untouched
-    _same(r, base)
+    _same(r, base, ignore=("dynamics",))
+    assert r.physical.dynamics == "recording" and base.physical.dynamics == "single_integrator"
     dt, s_m = st.scenario.dt, st.scenario.robots.max_speed
     assert [c[0] for c in dyn.calls] == ["reset"] + ["step"] * r.steps
     _, points, rng = dyn.calls[0]

@@ -67,6 +67,9 @@ from rendezvous.results import FLAT_NAMES  # noqa: E402
 
 LEGACY = Path(__file__).parent / "data" / "legacy_results"
 LEGACY_RUNS = ("faults", "herding", "obstacles", "obstacles_summary")
+NEW_KEYS = ["dynamics", "barrier", "meeting_rule", "k_meet_paper", "k_meet_realizable",
+            "min_pair_distance", "min_collision_center_distance", "arena_exits",
+            "wheel_saturated_steps"]
 
 
 def _json(d):
@@ -79,10 +82,30 @@ def test_a_folder_written_before_the_sub_records_loads_with_the_same_summary(nam
     # written by the flat RunResult (commit 8ac1c81), before the log / sub-record refactor
     d = LEGACY / name
     back = RunResult.load(d)
-    assert _json(back.to_dict()) == (d / "metrics.json").read_text()
-    # saving it again writes the same run.json and the same arrays
+    summary = back.to_dict()
+    old = json.loads((d / "metrics.json").read_text())
+    # the old keys first, in their order, with the same values (the text it was written
+    # as); issue 9's keys appended after them, at the defaults of an ideal robot run
+    assert list(summary)[: len(old)] == list(old)
+    assert _json({k: summary[k] for k in old}) == (d / "metrics.json").read_text()
+    assert list(summary)[len(old):] == NEW_KEYS
+    assert (summary["dynamics"], summary["barrier"], summary["meeting_rule"]) == (
+        "single_integrator", False, "paper")
+    assert summary["k_meet_paper"] is summary["k_meet_realizable"] is None
+    assert summary["min_collision_center_distance"] is None
+    if back.trajectory is not None:  # computed from the trajectory of a full record
+        q = back.trajectory
+        e = q[:, :, None, :] - q[:, None, :, :]
+        dist = np.sqrt((e ** 2).sum(-1)) + np.eye(q.shape[1]) * 1e9
+        assert summary["min_pair_distance"] == pytest.approx(dist.min(), rel=1e-12)
+    else:
+        assert summary["min_pair_distance"] is None
+    # saving it again writes the same run.json (new keys appended) and the same arrays
     back.save(tmp_path, figures=False)
-    assert (tmp_path / "run.json").read_text() == (d / "run.json").read_text()
+    meta_new = json.loads((tmp_path / "run.json").read_text())
+    meta_old = json.loads((d / "run.json").read_text())
+    assert list(meta_new)[: len(meta_old)] == list(meta_old)
+    assert _json({k: meta_new[k] for k in meta_old}) == (d / "run.json").read_text()
     with np.load(d / "result.npz") as old, np.load(tmp_path / "result.npz") as new:
         assert sorted(old.files) == sorted(new.files)
         for key in old.files:
@@ -102,7 +125,12 @@ def test_rerunning_a_legacy_config_reproduces_its_result_bit_for_bit(name):
     old = json.loads((d / "metrics.json").read_text())
     new = json.loads(_json(r.to_dict()))
     old.pop("version"), new.pop("version")
-    assert new == old
+    assert {k: new[k] for k in old} == old
+    assert list(new)[len(old):] == NEW_KEYS  # issue 9's keys, appended
+    # the paper's rule stops the run: its first meeting step is k_stop
+    assert new["k_meet_paper"] == new["k_stop"]
+    if new["k_stop"] is not None:
+        assert new["k_meet_realizable"] is not None and new["k_meet_realizable"] <= new["k_stop"]
     with np.load(d / "result.npz") as z:
         for key in z.files:
             assert np.array_equal(z[key], getattr(r, key)), key

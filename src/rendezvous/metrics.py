@@ -26,7 +26,59 @@ __all__ = [
     "connectivity_at",
     "group_connectivity_segments",
     "theorem3_ratio",
+    "min_pair_distance",
+    "min_pair_distance_over",
+    "COLLISION_OFFSET",
+    "COLLISION_DISTANCE",
 ]
+
+#: The testbed's collision centres sit this far ahead of the axle (m, ROBOTARIUM.md).
+COLLISION_OFFSET = 0.025
+#: Two GRITSbots collide when their collision centres are closer than this (m).
+COLLISION_DISTANCE = 0.135
+
+_PAIRWISE_MAX_N = 256  # above this the nearest neighbours come from a k-d tree
+
+
+def min_pair_distance(points: np.ndarray) -> float:
+    """Smallest distance between two of the points ``(N, 2)`` (``inf`` for ``N < 2``).
+
+    All pairs for small ``N``, a k-d tree nearest-neighbour query beyond 256 points.
+
+    Examples
+    --------
+    >>> min_pair_distance(np.array([[0.0, 0.0], [3.0, 4.0], [0.0, 1.0]]))
+    1.0
+    """
+    n = points.shape[0]
+    if n < 2:
+        return float("inf")
+    if n > _PAIRWISE_MAX_N:
+        from scipy.spatial import cKDTree
+
+        d, _ = cKDTree(points).query(points, k=2)
+        return float(d[:, 1].min())
+    i, j = np.triu_indices(n, 1)
+    e = points[i] - points[j]
+    return float(np.sqrt((e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1]).min()))
+
+
+def min_pair_distance_over(trajectory: np.ndarray, chunk_pairs: int = 4_000_000) -> float:
+    """Smallest distance between two robots over a trajectory ``(K+1, N, 2)``, batched
+    over time (``inf`` for ``N < 2``)."""
+    k1, n = trajectory.shape[:2]
+    if n < 2:
+        return float("inf")
+    if n > _PAIRWISE_MAX_N:
+        return min(min_pair_distance(q) for q in trajectory)  # a loop over time
+    i, j = np.triu_indices(n, 1)
+    step = max(1, chunk_pairs // i.size)
+    best = np.inf
+    for a in range(0, k1, step):  # a loop over time chunks
+        t = trajectory[a:a + step]
+        e = t[:, i] - t[:, j]
+        best = min(best, float((e[..., 0] * e[..., 0] + e[..., 1] * e[..., 1]).min()))
+    return float(np.sqrt(best))
 
 
 def lyapunov(positions: np.ndarray, root: np.ndarray, counted: np.ndarray) -> np.ndarray:

@@ -16,6 +16,8 @@ and five sub-records:
                    Algorithm 1 figures (R15-R18, R20)
 ``herding``        :class:`HerdingFigures`: goals and completion steps (R14)
 ``obstacle_info``  :class:`ObstacleFigures`: polygons and robots inside (R19)
+``physical``       :class:`Physical`: the dynamics, barrier and meeting rule, real
+                   poses, both meeting steps, distances, arena exits (issue 9)
 =================  ===================================================================
 
 Every field of the sub-records is also readable under its flat name, as before the
@@ -43,7 +45,7 @@ from .obstacles import obstacle_fields, obstacle_summary
 from .metrics import d_sum, group_connectivity, group_connectivity_segments, theorem3_ratio
 
 __all__ = ["RunResult", "Motion", "Trees", "Faults", "HerdingFigures", "ObstacleFigures",
-           "FLAT_NAMES"]
+           "Physical", "FLAT_NAMES"]
 
 
 class _Record:
@@ -199,6 +201,58 @@ class ObstacleFigures(_Record):
     inside_final: int | None = None
 
 
+@dataclass(frozen=True, eq=False)
+class Physical(_Record):
+    """Real robots (issue 9): the motion model, collision avoidance and meeting rule.
+
+    Attributes
+    ----------
+    dynamics : str
+        The motion model (``single_integrator``, ``unicycle``).
+    barrier : bool
+        Whether a barrier certificate filtered the commands.
+    meeting_rule : str
+        ``paper`` (Eq. 15, R4) or ``realizable`` (:mod:`rendezvous.sim.meeting`): the
+        rule that stops the run.
+    k_meet_paper, k_meet_realizable : int or None
+        First step at which Eq. (15) held / the realizable condition held (with the
+        R4/R17 conditions), up to the end of the run; ``None``: not within the run.
+    poses : (K+1, N, 3) float array or None
+        Real ``(x, y, theta)`` of the axle centres (unicycles, full recording).
+    final_real_positions : (N, 2) float array or None
+        The robots' real positions at the end (the axle centres of unicycles).
+    min_pair_distance : float or None
+        Smallest distance between two robots' real positions over the run.
+    min_collision_center_distance : float or None
+        Unicycles: the same for the testbed's collision centres, 0.025 m ahead of the
+        axle (they collide below 0.135 m).
+    arena_exits : int or None
+        Robots outside the arena at some step (real positions).
+    wheel_saturated_steps : int or None
+        Unicycles: steps in which some robot's command needed a wheel over its limit.
+    barrier_infeasible_steps, barrier_solved_steps : int or None
+        With a barrier: steps whose QP had no solution (zero velocities) / needed a QP.
+    """
+
+    dynamics: str = "single_integrator"
+    barrier: bool = False
+    meeting_rule: str = "paper"
+    k_meet_paper: int | None = None
+    k_meet_realizable: int | None = None
+    poses: np.ndarray | None = None
+    final_real_positions: np.ndarray | None = None
+    min_pair_distance: float | None = None
+    min_collision_center_distance: float | None = None
+    arena_exits: int | None = None
+    wheel_saturated_steps: int | None = None
+    barrier_infeasible_steps: int | None = None
+    barrier_solved_steps: int | None = None
+
+
+_PHYSICAL_META = ("dynamics", "barrier", "meeting_rule", "k_meet_paper", "k_meet_realizable",
+                  "min_pair_distance", "min_collision_center_distance", "arena_exits",
+                  "wheel_saturated_steps", "barrier_infeasible_steps", "barrier_solved_steps")
+
 # flat name (the result's fields before the grouping; run.json / result.npz names) ->
 # (sub-record, attribute), in the order of the flat fields
 FLAT_NAMES: dict[str, tuple[str, str]] = {
@@ -220,9 +274,10 @@ FLAT_NAMES: dict[str, tuple[str, str]] = {
     "obstacles": ("obstacle_info", "polygons"),
     "inside_obstacle": ("obstacle_info", "inside"),
     "inside_obstacle_final": ("obstacle_info", "inside_final"),
+    **{n: ("physical", n) for n in _PHYSICAL_META + ("poses", "final_real_positions")},
 }
 _SUB = {"motion": Motion, "trees": Trees, "faults": Faults, "herding": HerdingFigures,
-        "obstacle_info": ObstacleFigures}
+        "obstacle_info": ObstacleFigures, "physical": Physical}
 # the header fields, stored as they are
 _HEADER = ("n_robots", "dt", "sensing_range", "merge_radius", "max_speed", "k_max", "steps",
            "k_stop", "converged", "truncated", "controller", "seed", "version", "wall_time")
@@ -257,6 +312,8 @@ _ARRAYS = (
     "regroup_robot",
     "regroup_old",
     "regroup_new",
+    "poses",
+    "final_real_positions",
 )
 # run.json keys in the order the flat result wrote them
 _META = (
@@ -266,6 +323,7 @@ _META = (
     "orphan_intervals", "final_orphans", "mobility_faulty", "disconnected",
     "final_leaders", "algorithm1", "herding_goals", "herding_goal_step",
     "herding_complete_step",
+    *_PHYSICAL_META,
 )
 
 
@@ -295,6 +353,7 @@ class RunResult:
     faults : Faults
     herding : HerdingFigures
     obstacle_info : ObstacleFigures
+    physical : Physical
     controller : str
     seed : int or None
     config : dict
@@ -320,6 +379,7 @@ class RunResult:
     faults: Faults = field(default_factory=Faults)
     herding: HerdingFigures = field(default_factory=HerdingFigures)
     obstacle_info: ObstacleFigures = field(default_factory=ObstacleFigures)
+    physical: Physical = field(default_factory=Physical)
     controller: str = "hierarchical"
     seed: int | None = None
     config: dict[str, Any] = field(default_factory=dict)
@@ -457,6 +517,22 @@ class RunResult:
                 inside=obst.get("inside_obstacle"),
                 inside_final=obst.get("inside_obstacle_final"),
             ),
+            physical=Physical(
+                dynamics=log.dynamics,
+                barrier=bool(log.barrier),
+                meeting_rule=log.meeting_rule,
+                k_meet_paper=log.k_meet_paper,
+                k_meet_realizable=log.k_meet_realizable,
+                poses=None if log.poses is None else log.poses[: k_end + 1].copy(),
+                final_real_positions=(None if log.final_real_positions is None
+                                      else log.final_real_positions.copy()),
+                min_pair_distance=log.min_pair_distance,
+                min_collision_center_distance=log.min_collision_center_distance,
+                arena_exits=log.arena_exits,
+                wheel_saturated_steps=log.wheel_saturated_steps,
+                barrier_infeasible_steps=log.barrier_infeasible_steps,
+                barrier_solved_steps=log.barrier_solved_steps,
+            ),
             controller=log.controller,
             seed=seed if seed is not None else (log.seed if isinstance(log.seed, int) else None),
             config=dict(config or {}),
@@ -480,6 +556,27 @@ class RunResult:
         if self.counted_path_length is not None:
             return float(self.counted_path_length.sum())
         return d_sum(self.path_length, self.counted)
+
+    @property
+    def real_trajectory(self) -> np.ndarray | None:
+        """``(K+1, N, 2)`` real positions: the axle centres (``poses[..., :2]``) of
+        unicycles, else the trajectory (the controlled points are the robots); ``None``
+        in summary recording.  Figures draw these (issue 9 item 2)."""
+        poses = self.physical.poses
+        return self.trajectory if poses is None else poses[..., :2]
+
+    def pair_distance_min(self) -> float | None:
+        """:attr:`min_pair_distance`, or, when the run did not measure it, computed from
+        the real trajectory (``None`` in summary recording or for one robot)."""
+        d = self.physical.min_pair_distance
+        if d is None:
+            traj = self.real_trajectory
+            if traj is None:
+                return None
+            from .metrics import min_pair_distance_over
+
+            d = min_pair_distance_over(traj)
+        return float(d) if np.isfinite(d) else None
 
     @property
     def orphans(self) -> list[int]:
@@ -557,6 +654,24 @@ class RunResult:
             "version": self.version,
             **obstacle_summary(self),
             **self._event_keys(),
+            **self._physical_keys(),
+        }
+
+    def _physical_keys(self) -> dict[str, Any]:
+        """Keys for dynamics, barrier and meeting rule (issue 9); stable, always set."""
+        ph = self.physical
+        centre = ph.min_collision_center_distance
+        return {
+            "dynamics": ph.dynamics,
+            "barrier": bool(ph.barrier),
+            "meeting_rule": ph.meeting_rule,
+            "k_meet_paper": ph.k_meet_paper,
+            "k_meet_realizable": ph.k_meet_realizable,
+            "min_pair_distance": self.pair_distance_min(),
+            "min_collision_center_distance": (
+                None if centre is None or not np.isfinite(centre) else float(centre)),
+            "arena_exits": ph.arena_exits,
+            "wheel_saturated_steps": ph.wheel_saturated_steps,
         }
 
     def _event_keys(self) -> dict[str, Any]:

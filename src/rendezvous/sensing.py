@@ -7,9 +7,10 @@ relative positions or bearings of the neighboring robots"; Remark 1: coordinate-
 Every query is vectorized over (observer, target) pairs.
 
 A robot's local frame is its own position rotated by a heading ``theta_u`` that no other
-robot knows (for a unicycle, its body frame).  With ``frames=None`` every frame is aligned
-with the world; the result is the same up to floating point, which the frame-invariance
-test checks.
+robot knows (for a unicycle, its body frame, which the engine turns with the heading every
+step, :meth:`Sensor.turn_frames`).  With ``frames=None`` every frame is aligned with the
+world; the result is the same up to floating point, which the frame-invariance tests check
+(fixed random frames and frames that turn).
 
 Sensing models (``sensing.model`` in a scenario, :func:`make_sensor`):
 
@@ -115,6 +116,16 @@ class Sensor:
     # -- engine side -------------------------------------------------------------------
     def update(self, positions: np.ndarray) -> None:
         self._q = positions
+
+    def turn_frames(self, theta: np.ndarray) -> None:
+        """Set every robot's frame angle (robots that turn: a unicycle's body frame turns
+        with its heading, issue 9 item 2).  The origins stay those of the frames given
+        (the world's origin without them)."""
+        theta = np.asarray(theta, dtype=float)
+        origin = np.zeros((theta.shape[0], 2)) if self.frames is None else self.frames.origin
+        self.frames = Frames(theta=theta, origin=origin)
+        self._c = np.cos(theta)
+        self._s = np.sin(theta)
 
     def to_world(self, velocity_local: np.ndarray) -> np.ndarray:
         """Rotate each robot's command from its own frame to the world frame."""

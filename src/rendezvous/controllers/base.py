@@ -47,7 +47,8 @@ __all__ = ["Observation", "Command", "Problem", "Controller", "saturate", "row_n
 
 @dataclass(frozen=True)
 class Problem:
-    """Static facts a controller may use: sizes, leaders and the robot/task parameters."""
+    """Static facts a controller may use: sizes, leaders and the robot/task parameters
+    (``reach``: the realizable meeting rule's hand-over distance, or ``None``)."""
 
     n_robots: int
     leaders: np.ndarray
@@ -55,6 +56,14 @@ class Problem:
     max_speed: float
     sensing_range: float
     merge_radius: float
+    #: Algorithm 2's hand-over distance under the realizable meeting rule (issue 9 item
+    #: 4, :mod:`rendezvous.sim.meeting`); ``None``: the paper's ``eps`` (R9)
+    reach: float | None = None
+
+    @property
+    def handover_radius(self) -> float:
+        """The distance below which a robot hands over (R9): ``reach`` or ``eps``."""
+        return self.merge_radius if self.reach is None else self.reach
 
 
 class Observation(NamedTuple):

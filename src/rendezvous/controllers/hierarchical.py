@@ -3,7 +3,8 @@
 Every non-root robot tracks its parent in its group's shortest-path tree.  A robot with
 children waits (is *blocked*) while any child is farther than ``SSR``.  A robot that is
 not blocked moves toward its parent (Eq. 4) and, once within ``eps`` of it, hands over to
-its grandparent: ``p(u) <- p(p(u))``.  Roots stand still (R10); a herding root moves
+its grandparent: ``p(u) <- p(p(u))``.  Under the realizable meeting rule (issue 9 item 4,
+:mod:`rendezvous.sim.meeting`) the hand-over distance is ``Problem.reach`` instead.  Roots stand still (R10); a herding root moves
 toward its goal only while all its children are within ``SSR`` (R14).  The speed bound
 ``S_m`` (the "Bounding" line) is applied by the engine to every robot (R2).
 
@@ -96,8 +97,9 @@ class Hierarchical(Controller):
             # Algorithm 2, root branch (R14): a root's own task velocity (herding) applies
             # only while every child is within SSR; other robots get zero from the engine
             v = v + task * (~has & ~blocked)[:, None]
-        # R9: hand over within eps, unless the parent is a root (T(k) is read, R7)
-        hand = go & has_grand & (dist < p.merge_radius)
+        # R9: hand over within eps (the realizable rule: within reach), unless the parent
+        # is a root (T(k) is read, R7)
+        hand = go & has_grand & (dist < p.handover_radius)
         new_parent = None
         if hand.any():
             new_parent = parent.copy()
@@ -121,8 +123,8 @@ class Hierarchical(Controller):
         parent = obs.parent
         me, ps, has, has_grand = self._links(parent)
         bearing = s.bearing(me, ps)
-        met = s.within(me, ps, p.merge_radius, strict=True)
-        radius = p.merge_radius if s.bearing_blocking == "wait_for_merge" else self.safe_range
+        met = s.within(me, ps, p.handover_radius, strict=True)
+        radius = p.handover_radius if s.bearing_blocking == "wait_for_merge" else self.safe_range
         far = ~s.within(ps, me, radius)  # the parent's detector, on each of its children
         blocked = np.zeros(parent.shape[0], dtype=bool)
         blocked[ps[far & has]] = True

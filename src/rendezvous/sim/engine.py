@@ -48,6 +48,7 @@ from ..sensing import Frames, SensingModel, make_sensor
 from .events import EventSchedule, Herding, wander_velocity
 from .faults import EngineEventState
 from .log import RunLog
+from .meeting import MeetingRule
 
 __all__ = ["Simulation", "StepInfo", "LIVE_CONNECTIVITY_LIMIT"]
 
@@ -119,7 +120,23 @@ class Simulation:
         ``q = dynamics.step(v, dt)`` each step with the world-frame velocity of the
         controlled points, bounded by ``S_m`` (R2).  The algorithm sees and steers the
         controlled points ``q``; ``dynamics.positions`` and ``dynamics.heading`` are the
-        robots' real positions and headings (issue 9).
+        robots' real positions and headings (issue 9).  For a model with headings
+        (the unicycle) each robot's sensing frame turns with it: its heading at the start
+        of a step is its frame's angle (plus the fixed angle of ``frames``, if given), the
+        controller sees its neighbours in that body frame and the engine maps its command
+        back to the world; path lengths (``D_sum``) use the real speeds
+        (``dynamics.speed``) and a full record keeps the real poses (``log.poses``).
+    barrier : rendezvous.safety.BarrierCertificate, optional
+        Collision avoidance (issue 9 item 3): the bounded world-frame velocities (after
+        the fault overrides) are replaced by ``barrier.filter(q, v)`` before the dynamics
+        moves the robots; its ``magnitude_limit`` should be ``S_m`` so that R2 holds.
+    meeting : MeetingRule, optional
+        The stop rule (:mod:`rendezvous.sim.meeting`; default the paper's, Eq. 15, R4).
+        Under the realizable rule the controller's hand-over distance is the rule's
+        ``reach`` (:attr:`Problem.reach`).  Both rules' first steps are logged.
+    rotate_frames : bool
+        Turn the sensing frames with the headings (default); ``False`` keeps ``frames``
+        fixed (for the frame-invariance test).
     """
 
     def __init__(
@@ -146,6 +163,9 @@ class Simulation:
         algorithm1: bool = False,
         loss_probability: float = 0.0,
         dynamics: Dynamics | None = None,
+        barrier=None,
+        meeting: MeetingRule | None = None,
+        rotate_frames: bool = True,
     ):
         if record not in ("full", "summary"):
             raise ValueError("record must be 'full' or 'summary'")
@@ -183,6 +203,9 @@ class Simulation:
         self.use_algorithm1 = bool(algorithm1)
         self.loss_probability = float(loss_probability)
         self.dynamics = SingleIntegrator() if dynamics is None else dynamics
+        self.barrier = barrier
+        self.meeting = MeetingRule() if meeting is None else meeting
+        self.rotate_frames = bool(rotate_frames)
         self.reset()
 
     # ------------------------------------------------------------------ life cycle --
@@ -197,7 +220,15 @@ class Simulation:
             self.rng = np.random.default_rng(self.seed)
         self.k = 0
         self.q = self.q0.copy()
-        self.dynamics.reset(self.q0, self._child_rng(7920))
+        self._k_meet_paper: int | None = None  # first step Eq. 15 held (R4)
+        self._k_meet_real: int | None = None  # first step the realizable condition held
+        dyn = self.dynamics
+        dyn.reset(self.q0, self._child_rng(7920))
+        heading = getattr(dyn, "heading", None)
+        # a model with headings: real speeds for D_sum, frames that turn, real figures
+        self._real_speed = heading is not None and hasattr(dyn, "speed")
+        self._rotating = heading is not None and self.rotate_frames
+        self._track = heading is not None or self.barrier is not None
         self.parent = self.forest.parent.copy()
         self.root = self.forest.root.copy()
         self.active = np.ones(n, dtype=bool)
@@ -207,6 +238,9 @@ class Simulation:
             self.sensing, self.sensing_range, self.frames, self.strict_range, self.rng
         )
         self.sensor.obstacles = self.obstacles
+        if self._rotating:
+            self.sensor.turn_frames(self._frame_angles())
+        meeting = self.meeting
         problem = Problem(
             n_robots=n,
             leaders=self.forest.leaders.copy(),
@@ -214,6 +248,7 @@ class Simulation:
             max_speed=self.max_speed,
             sensing_range=self.sensing_range,
             merge_radius=self.merge_radius,
+            reach=meeting.reach if meeting.realizable else None,
         )
         self.controller.reset(problem, self.rng)
         self._refresh_masks()
@@ -243,6 +278,9 @@ class Simulation:
             herding_goals=None if self.herding is None else self.herding.goals.copy(),
             connectivity=self.connectivity,
             dynamics=getattr(self.dynamics, "name", type(self.dynamics).__name__),
+            barrier=self.barrier is not None,
+            meeting_rule=meeting.rule,
+            poses=np.empty((k1, n, 3)) if full and heading is not None else None,
             # without a trajectory, each group's connectivity (R13) is measured during the
             # run (one sparse graph per step) up to LIVE_CONNECTIVITY_LIMIT robots
             group_connected_live=(
@@ -257,6 +295,8 @@ class Simulation:
         )
         if full:
             log.trajectory[0] = self.q
+        if self._track:
+            self._reset_tracking()
         # the hot loop writes through these names (the log's own arrays)
         self._traj = log.trajectory
         self._lyap = log.lyapunov
@@ -299,6 +339,45 @@ class Simulation:
         if self.use_algorithm1:
             log.algorithm1 = self._run_algorithm1(self._current_graph())
 
+    def _frame_angles(self) -> np.ndarray:
+        """Each robot's frame angle: its heading (plus the fixed angle of ``frames``)."""
+        h = self.dynamics.heading
+        return h if self.frames is None else h + self.frames.theta
+
+    def _reset_tracking(self) -> None:
+        """Physical figures measured every step (a unicycle or a barrier is on)."""
+        self._min_pair = np.inf
+        self._min_centre = np.inf if self.log.poses is not None or self._real_speed else None
+        self._outside = np.zeros(self.q0.shape[0], dtype=bool)
+        self._barrier_counts = None if self.barrier is None else (
+            self.barrier.infeasible_steps, self.barrier.solved_steps)
+        self._track_step(0)
+
+    def _track_step(self, k: int) -> None:
+        """Smallest pair distance of the real positions (and of the testbed's collision
+        centres), robots outside the arena, the real pose (full record)."""
+        from ..metrics import COLLISION_OFFSET, min_pair_distance
+
+        dyn = self.dynamics
+        xy = dyn.positions
+        d = min_pair_distance(xy)
+        if d < self._min_pair:
+            self._min_pair = d
+        if self._min_centre is not None:
+            th = dyn.heading
+            c = xy + COLLISION_OFFSET * np.stack([np.cos(th), np.sin(th)], axis=1)
+            d = min_pair_distance(c)
+            if d < self._min_centre:
+                self._min_centre = d
+        if self.arena is not None:
+            (x0, x1), (y0, y1) = self.arena
+            self._outside |= ((xy[:, 0] < x0) | (xy[:, 0] > x1)
+                              | (xy[:, 1] < y0) | (xy[:, 1] > y1))
+        poses = self.log.poses
+        if poses is not None:
+            poses[k, :, :2] = xy
+            poses[k, :, 2] = dyn.heading
+
     def _child_rng(self, key: int) -> np.random.Generator:
         """A fixed child of the run's seed: the same after every reset(), and it never
         shifts the stream the controller and the sensor draw from."""
@@ -314,6 +393,17 @@ class Simulation:
         self._counted_root = self.root[self._counted_idx]
         self._any_inactive = not self.active.all()
         self._counted_f = self._counted.astype(float)
+        # the realizable stop radius of each counted robot's group (sizes by counting)
+        self._radii = self.meeting.radii(self._counted_root, self.q0.shape[0])
+        self._rmin = float(self._radii.min()) if self._radii.size else 0.0
+        self._set_meet_bound()
+
+    def _set_meet_bound(self) -> None:
+        # the stop check runs only when dmax is within reach of a rule still to be met
+        bound = self.merge_radius if self._k_meet_paper is None else -1.0
+        if self._k_meet_real is None:
+            bound = max(bound, float(self._radii.max()) if self._radii.size else 0.0)
+        self._meet_bound = bound
 
     def _measure(self, k: int) -> float:
         q = self.q
@@ -321,6 +411,7 @@ class Simulation:
         x = d[:, 0]
         y = d[:, 1]
         dl = np.sqrt(x * x + y * y)
+        self._dl = dl
         self._lyap[k] = dl.sum()
         dmax = dl.max() if dl.size else 0.0
         self._dmax[k] = dmax
@@ -353,6 +444,8 @@ class Simulation:
         if k == self._next_event:  # precomputed event steps (R15)
             self._apply_events(k)
         sensor = self.sensor
+        if self._rotating:  # each robot's frame at its heading at the start of the step
+            sensor.turn_frames(self._frame_angles())
         sensor.update(self.q)
         cmd = self.controller.step(
             Observation(k, sensor, self.parent, self.root, self.active, self.is_leader,
@@ -361,8 +454,15 @@ class Simulation:
         v, speed = saturate(sensor.to_world(cmd.velocity), self.max_speed)  # R2
         if self._any_inactive:
             v, speed = self._override(k, v, speed)
+        if self.barrier is not None:  # issue 9 item 3, after R2 and the overrides
+            v = self.barrier.filter(self.q, v)
+            speed = row_norm(v)
         q_next = self.dynamics.step(v, self.dt)
         self.q = q_next
+        if self._real_speed:  # D_sum from the robots' real paths
+            speed = self.dynamics.speed
+        if self._track:
+            self._track_step(k)
         self._path += self.dt * speed
         if self._counted_path is not None:
             self._counted_path += (self.dt * speed) * self._counted_f
@@ -380,11 +480,23 @@ class Simulation:
         dmax = self._measure(k)
         if self._herding_live:
             self._check_herding(k, dmax)
-        if dmax <= self.merge_radius and (self._plain or self._may_stop(k)):  # Eq. 15 / R4
+        if dmax <= self._meet_bound and (self._plain or self._may_stop(k)):
+            self._check_meeting(k, dmax)
+        if not self.terminated and k >= self.k_max:
+            self.truncated = True
+
+    def _check_meeting(self, k: int, dmax: float) -> None:
+        """Eq. 15 (R4) and the realizable condition (:mod:`rendezvous.sim.meeting`): log
+        the first step each held; stop by the run's rule."""
+        if self._k_meet_paper is None and dmax <= self.merge_radius:
+            self._k_meet_paper = k
+        if self._k_meet_real is None and (dmax <= self._rmin
+                                          or bool((self._dl <= self._radii).all())):
+            self._k_meet_real = k
+        self._set_meet_bound()
+        if (self._k_meet_real if self.meeting.realizable else self._k_meet_paper) == k:
             self.terminated = True
             self.k_stop = k
-        elif k >= self.k_max:
-            self.truncated = True
 
     # ---------------------------------------------------------------------- events --
     def _may_stop(self, k: int) -> bool:
@@ -420,8 +532,9 @@ class Simulation:
         lead = self.leaders_now[m]
         w, _ = saturate(self.herding.gain * (self.herding.goals[m] - self.q[lead]),
                         self.max_speed)
-        if self.frames is not None:
-            c, s = np.cos(self.frames.theta[lead]), np.sin(self.frames.theta[lead])
+        frames = self.sensor.frames
+        if frames is not None:
+            c, s = np.cos(frames.theta[lead]), np.sin(frames.theta[lead])
             w = np.stack([c * w[:, 0] + s * w[:, 1], -s * w[:, 0] + c * w[:, 1]], axis=1)
         tv[lead] = w
         return tv
@@ -536,6 +649,25 @@ class Simulation:
         log.mobility_faulty = np.flatnonzero(self.mobile).tolist()
         log.disconnected = np.flatnonzero(self.comm_down).tolist()
         log.final_leaders = [int(x) for x in self.leaders_now]
+        log.k_meet_paper = self._k_meet_paper
+        log.k_meet_realizable = self._k_meet_real
+        dyn = self.dynamics
+        log.final_real_positions = np.array(dyn.positions, dtype=float, copy=True)
+        log.wheel_saturated_steps = getattr(dyn, "saturated_steps", None)
+        if self._track:
+            log.min_pair_distance = float(self._min_pair)
+            log.min_collision_center_distance = (
+                None if self._min_centre is None else float(self._min_centre))
+            log.arena_exits = None if self.arena is None else int(self._outside.sum())
+            if self._barrier_counts is not None:
+                i0, s0 = self._barrier_counts
+                log.barrier_infeasible_steps = self.barrier.infeasible_steps - i0
+                log.barrier_solved_steps = self.barrier.solved_steps - s0
+        elif self._traj is not None and self.arena is not None:
+            (x0, x1), (y0, y1) = self.arena
+            t = self._traj[: k + 1]
+            out = ((t[..., 0] < x0) | (t[..., 0] > x1) | (t[..., 1] < y0) | (t[..., 1] > y1))
+            log.arena_exits = int(out.any(axis=0).sum())
         return log
 
     def run(self, progress=None, progress_every: int = 200, config=None, seed=None):

@@ -62,9 +62,12 @@ class RunLog:
         (``leaders`` ``(M,)``, ``initial_root``, ``initial_parent``, ``tree_distance``),
         ``obstacles`` (the :class:`~rendezvous.obstacles.Obstacles` or ``None``),
         ``herding_goals`` ``(M, 2)`` (NaN rows: no goal) or ``None``, ``connectivity``
-        (``"auto"`` / ``"off"``), ``dynamics`` (the model's name).
+        (``"auto"`` / ``"off"``), ``dynamics`` (the model's name), ``barrier`` (a barrier
+        certificate filters the commands), ``meeting_rule`` (``paper`` / ``realizable``).
     Per step ``k = 0..k_max`` (rows past ``steps`` unset)
-        ``trajectory`` ``(k_max+1, N, 2)`` (``None`` in summary recording),
+        ``trajectory`` ``(k_max+1, N, 2)`` (``None`` in summary recording): the
+        controlled points; ``poses`` ``(k_max+1, N, 3)`` the real ``(x, y, theta)`` of a
+        model with headings in full recording (else ``None``),
         ``lyapunov`` (L, Eq. 13), ``max_distance_to_leader``, ``max_parent_distance``
         (R13; from the trajectory after the run in full recording),
         ``group_connected_live`` ``(k_max+1, M)`` (R13 measured during a summary run, or
@@ -88,7 +91,16 @@ class RunLog:
         ``steps`` (``K``), ``k_stop`` (Eq. 15, ``None`` when truncated), ``terminated``,
         ``truncated``, ``final_positions``, ``final_parent``, ``final_root``,
         ``counted`` (the mask of robots counted in L and the stop), ``final_orphans``,
-        ``mobility_faulty``, ``disconnected``, ``final_leaders``.
+        ``mobility_faulty``, ``disconnected``, ``final_leaders``; ``k_meet_paper`` and
+        ``k_meet_realizable`` (first step each meeting condition held, or ``None``,
+        :mod:`rendezvous.sim.meeting`), ``final_real_positions`` (the dynamics'
+        ``positions``), ``wheel_saturated_steps`` (unicycles, else ``None``); with a
+        unicycle or a barrier, measured every step: ``min_pair_distance`` (real
+        positions), ``min_collision_center_distance`` (unicycles: the testbed's collision
+        centres 0.025 m ahead of the axle), ``arena_exits`` (robots ever outside the
+        arena), ``barrier_infeasible_steps`` / ``barrier_solved_steps``; without them
+        ``arena_exits`` comes from a full trajectory and the distance is left ``None``
+        (the result computes it from the trajectory).
     """
 
     n_robots: int
@@ -113,6 +125,9 @@ class RunLog:
     herding_goals: np.ndarray | None = None
     connectivity: str = "auto"
     dynamics: str = "single_integrator"
+    barrier: bool = False
+    meeting_rule: str = "paper"
+    poses: np.ndarray | None = None
     group_connected_live: np.ndarray | None = None
     inside_obstacle: np.ndarray | None = None
     counted_path: np.ndarray | None = None
@@ -141,6 +156,16 @@ class RunLog:
     mobility_faulty: list = field(default_factory=list)
     disconnected: list = field(default_factory=list)
     final_leaders: list = field(default_factory=list)
+    # issue 9: the meeting rules' first steps and the physical figures
+    k_meet_paper: int | None = None
+    k_meet_realizable: int | None = None
+    final_real_positions: np.ndarray | None = None
+    min_pair_distance: float | None = None
+    min_collision_center_distance: float | None = None
+    arena_exits: int | None = None
+    wheel_saturated_steps: int | None = None
+    barrier_infeasible_steps: int | None = None
+    barrier_solved_steps: int | None = None
 
     def orphan_spells(self) -> list[dict]:
         """Every orphan spell (R18): the closed ones, then the open ones (``to_step``

@@ -1,0 +1,140 @@
+"""The realizable meeting rule (issue 9 item 4): radius function, hand-over at reach,
+the stop check, both meeting steps logged, the scenario keys."""
+
+import numpy as np
+import pytest
+
+import rendezvous as rv
+from rendezvous.controllers import Hierarchical
+from rendezvous.controllers.base import Observation, Problem
+from rendezvous.errors import ScenarioError
+from rendezvous.scenarios.config import parse_scenario
+from rendezvous.sensing import Sensor
+from rendezvous.sim.meeting import MeetingRule, realizable_radius, ring_count
+
+from conftest import tiny_scenario
+
+D = 0.25
+
+
+# ----------------------------------------------------------------- radius R(n) --
+@pytest.mark.parametrize("n, k", [(0, 1), (1, 1), (6, 1), (7, 2), (18, 2), (19, 3),
+                                  (36, 3), (37, 4), (60, 4), (61, 5)])
+def test_ring_count_exact_values(n, k):
+    assert ring_count(n).item() == k
+    assert realizable_radius(n, D).item() == k * D
+
+
+def test_ring_count_is_the_least_k_with_3k_k_plus_1_at_least_n():
+    n = np.arange(0, 200_000)
+    k = ring_count(n)
+    assert np.all(3 * k * (k + 1) >= n)
+    assert np.all((k == 1) | (3 * (k - 1) * k < n))  # the least such k
+
+
+def test_per_group_radius_from_counted_sizes():
+    # group of leader 0: 7 counted members; group of leader 9: 2 counted members
+    counted_root = np.array([0] * 7 + [9] * 2)
+    r = MeetingRule("realizable", reach=0.25, spacing=D).radii(counted_root, 10)
+    assert r.tolist() == [2 * D] * 7 + [D] * 2
+
+
+# ------------------------------------------------------------------ scenario keys --
+def _scenario(**meeting_safety):
+    data = tiny_scenario()
+    data.update(meeting_safety)
+    return parse_scenario(data)
+
+
+def test_defaults_resolved_against_the_safety_radius():
+    s = _scenario(meeting={"rule": "realizable"})
+    assert s.meeting.parameters(s.safety) == (pytest.approx(0.25), pytest.approx(0.25))
+    s = _scenario(meeting={"rule": "realizable"},
+                  safety={"barrier": True, "safety_radius": 0.3})
+    assert s.meeting.parameters(s.safety) == (pytest.approx(0.35), pytest.approx(0.375))
+    s = _scenario(meeting={"rule": "realizable", "reach": 0.4, "spacing": 0.5})
+    assert s.meeting.parameters(s.safety) == (0.4, 0.5)
+    assert _scenario().meeting.rule == "paper"
+
+
+@pytest.mark.parametrize("bad, text", [
+    ({"meeting": {"reach": 0.3}}, "'reach' is only read with rule 'realizable'"),
+    ({"meeting": {"rule": "realizable", "spacing": 0}}, "meeting.spacing"),
+    ({"meeting": {"rule": "nearby"}}, "meeting.rule"),
+    ({"safety": {"barrier": True, "gain": -1}}, "safety.gain"),
+    ({"dynamics": {"headings": [0, 0, 0, 0]}}, "only read with model 'unicycle'"),
+    ({"dynamics": {"model": "unicycle", "headings": [0]}}, "1 entries but there are 4"),
+    ({"dynamics": {"model": "bicycle"}}, "dynamics.model"),
+])
+def test_bad_keys_are_one_clear_error(bad, text):
+    with pytest.raises(ScenarioError, match="^scenario: .*" + text.replace("(", r"\(")):
+        _scenario(**bad)
+
+
+def test_paper_rule_with_a_barrier_warns():
+    from rendezvous.scenarios.config import scenario_warnings
+
+    s = _scenario(safety={"barrier": True})
+    assert any("can never be met" in w for w in scenario_warnings(s))
+    s = _scenario(safety={"barrier": True}, meeting={"rule": "realizable"})
+    assert not any("can never be met" in w for w in scenario_warnings(s))
+
+
+# ------------------------------------------------------------- hand-over at reach --
+def _handover(gap: float, reach):
+    # root 0, robot 1 (parent 0), robot 2 (parent 1) at `gap` from its parent
+    q = np.array([[0.0, 0.0], [0.3, 0.0], [0.3 + gap, 0.0]])
+    parent = np.array([-1, 0, 1])
+    ctrl = Hierarchical(safe_range=0.4)
+    ctrl.reset(Problem(3, np.array([0]), 0.033, 0.1, 0.8, 0.1, reach=reach), None)
+    sensor = Sensor(0.8)
+    sensor.update(q)
+    cmd = ctrl.step(Observation(1, sensor, parent, np.zeros(3, dtype=int),
+                                np.ones(3, dtype=bool), np.array([True, False, False])))
+    return cmd.new_parent
+
+
+def test_handover_within_reach_strict():
+    assert _handover(0.25, reach=0.25) is None  # exactly at reach: not yet (strict <)
+    assert _handover(np.nextafter(0.25, 0), reach=0.25).tolist() == [-1, 0, 0]
+    # the paper's rule: eps (0.1)
+    assert _handover(0.2, reach=None) is None
+    assert _handover(0.09, reach=None).tolist() == [-1, 0, 0]
+
+
+# -------------------------------------------------------------------- stop check --
+LINE = [[0, 0], [0.5, 0], [1.0, 0], [1.5, 0]]
+
+
+def _brute_realizable(r, k, spacing=D):
+    q = r.trajectory[k]
+    counted = np.flatnonzero(r.counted)
+    root = r.root_at(k)[counted]
+    n = np.bincount(root, minlength=r.n_robots)[root]
+    return bool(np.all(np.linalg.norm(q[counted] - q[root], axis=1) <= spacing * ring_count(n)))
+
+
+def test_both_meeting_steps_logged_and_the_rule_stops():
+    paper = rv.run(tiny_scenario())
+    real = rv.run(tiny_scenario(**{"meeting.rule": "realizable"}))
+    dp, dr = paper.to_dict(), real.to_dict()
+    assert dp["meeting_rule"] == "paper" and dr["meeting_rule"] == "realizable"
+    assert dp["k_stop"] == dp["k_meet_paper"]
+    assert dr["k_stop"] == dr["k_meet_realizable"]
+    # the realizable condition (radius 0.25 > eps) holds first
+    assert dp["k_meet_realizable"] < dp["k_meet_paper"]
+    # and it is the condition recomputed from the trajectory: first at k_meet_realizable
+    k = dp["k_meet_realizable"]
+    assert _brute_realizable(paper, k) and not _brute_realizable(paper, k - 1)
+    k = dr["k_stop"]
+    assert _brute_realizable(real, k) and not _brute_realizable(real, k - 1)
+    # hand-overs at reach (0.25) start earlier than at eps (0.1)
+    assert real.handover_k.min() < paper.handover_k.min()
+
+
+def test_realizable_rule_waits_for_pending_events():
+    data = tiny_scenario(**{"meeting.rule": "realizable"})
+    free = rv.run(data)
+    data["events"] = [{"t": free.k_stop + 50, "kind": "link_failure", "link": [0, 1]}]
+    late = rv.run(data)
+    assert late.k_stop >= free.k_stop + 51  # R17: not before the last event has acted
