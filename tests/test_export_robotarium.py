@@ -274,6 +274,16 @@ def test_an_experiment_over_fifteen_minutes_is_refused(tmp_path, monkeypatch):
     assert not (tmp_path / "x.py").exists()
 
 
+def test_a_collision_in_the_projects_run_is_refused(tmp_path, monkeypatch):
+    # the robots start farther apart than 0.3 m but gather closer: with a 0.3 m
+    # collision distance the project's own run has collisions
+    monkeypatch.setitem(rx.TESTBED, "collision_distance", 0.3)
+    with pytest.raises(rx.ExportError, match=r"collision centres come 0\.\d+ m close, within "
+                                             r"the testbed's 0\.3 m: raise safety"):
+        rx.export_robotarium(scenario(), tmp_path / "x.py")
+    assert not (tmp_path / "x.py").exists()
+
+
 # ---------------------------------------------------- the script, as CI runs it --
 def run_script(path: Path, cwd: Path):
     env = {**os.environ, "PYTHONPATH": str(STANDIN),

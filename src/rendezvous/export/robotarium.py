@@ -29,7 +29,8 @@ in.  The script saves ``rendezvous_poses.npy``, ``rendezvous_points.npy``,
 Before writing, :func:`check_export` refuses (one line, :class:`ExportError`) what the
 testbed or the script cannot do; :func:`export_robotarium` then runs the project's own
 simulation of the scenario to estimate the experiment's duration (steps x 0.033 s) and
-refuses more than 15 minutes.
+refuses more than 15 minutes, and a run in which two robots collide or a robot leaves the
+arena (the testbed's hard errors).
 """
 
 from __future__ import annotations
@@ -300,6 +301,7 @@ class _Plan:
 
 def _plan(scenario, seed, progress=None) -> _Plan:
     from ..api import setup
+    from ..safety import collision_safe_radius
     from ..scenarios import Scenario, load_scenario
 
     if not isinstance(scenario, Scenario):
@@ -333,6 +335,18 @@ def _plan(scenario, seed, progress=None) -> _Plan:
     }
     check_export(poses, points, safety_radius=params["SAFETY_RADIUS"], parameters=params)
     result = sim.run(progress=progress)
+    # what the testbed counts as hard errors, seen in the project's own run
+    gap = result.min_collision_center_distance
+    if gap is not None and gap <= TESTBED["collision_distance"]:
+        raise ExportError(
+            f"in the project's simulation of this scenario two robots' collision centres "
+            f"come {gap:.4g} m close, within the testbed's {TESTBED['collision_distance']} m: "
+            "raise safety.safety_radius (collision-free for any headings from "
+            f"{collision_safe_radius(params['PROJECTION_DISTANCE']):.3g} m)")
+    if result.arena_exits:
+        raise ExportError(
+            f"in the project's simulation of this scenario {result.arena_exits} robot(s) "
+            "leave the arena")
     steps = int(result.steps) if result.converged else int(sc.k_max)
     duration = steps * TESTBED["time_step"]
     if duration > TESTBED["max_seconds"]:
@@ -578,8 +592,9 @@ def export_robotarium(scenario, out, seed: int | None = None, progress=None) -> 
     Raises
     ------
     ExportError
-        See :func:`check_scenario` and :func:`check_export`; and an estimated experiment
-        longer than the testbed's 15 minutes.
+        See :func:`check_scenario` and :func:`check_export`; an estimated experiment
+        longer than the testbed's 15 minutes; a collision (collision centres within
+        0.135 m) or an arena exit in the project's own run of the scenario.
     """
     from ..io import atomic_write_text
 
