@@ -94,3 +94,39 @@ def test_cli_refuses_a_run_folder_and_bad_jobs(tmp_path):
     r = CliRunner().invoke(app, ["reproduce", "--quick", "--jobs", "0", "--out",
                                  str(tmp_path / "x"), "--no-progress"])
     assert r.exit_code == 2 and "--jobs must be a positive integer" in r.output
+
+
+def test_readme_headline_tables_quote_the_papers_numbers():
+    """The README's headline tables (from a full reproduce) quote the paper's values as
+    the data file has them, and ours / paper as the ratio of the two numbers shown."""
+    from pathlib import Path
+
+    readme = (Path(__file__).parents[1] / "README.md").read_text()
+    sec = readme[readme.index("## The paper in one command"):readme.index("## Watch a run")]
+    pt = paper_tables()
+    seen = 0
+    for line in sec.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        for c in cells[1:]:
+            m = re.match(r"^([\d.]+)(?: ± [\d.]+)? \[([\d.]+); ([\d.]+)\]$", c)
+            if m:
+                ours, paper, ratio = map(float, m.groups())
+                assert abs(ours / paper - ratio) <= 0.006, c
+                seen += 1
+        head = cells[0]
+        if head.startswith(("hierarchical", "consensus", "circumcenter")):
+            alg, metric = head.split(" ")[0], "d_sum" if "D_sum" in head else "k_stop"
+            if "converged" in head:
+                continue
+            quoted = [re.search(r"\[([\d.]+|-)", c).group(1) for c in cells[1:4]]
+            want = [pt["table_i"][metric][alg][n] for n in (10, 20, 30)]
+            assert [None if q == "-" else float(q) for q in quoted] == want, head
+        elif head.startswith("M = "):
+            m_ = int(head[4:])
+            assert float(re.search(r"\[([\d.]+);", cells[2]).group(1)) == pt["table_ii"]["k_stop"][m_]
+            assert float(re.search(r"\[([\d.]+);", cells[3]).group(1)) == pt["table_ii"]["d_sum"][m_]
+        elif head.startswith(("optimized", "random")):
+            row = pt["table_iii"]["rows"]["random" if head.startswith("random") else "optimal"]
+            quoted = [float(re.search(r"\[([\d.]+);", c).group(1)) for c in cells[1:5]]
+            assert quoted == [row[k] for k in ("d_sum_mean", "d_sum_std", "k_stop_mean", "k_stop_std")]
+    assert seen >= 30

@@ -194,7 +194,7 @@ class _Painter:
         self.status = status_at_steps(result, self.steps)
         self.fig = Figure(figsize=size, dpi=dpi)
         self.canvas = FigureCanvasAgg(self.fig)
-        ax = self.fig.add_axes((0.12, 0.08, 0.85, 0.86))
+        ax = self.fig.add_axes((0.13, 0.1, 0.84, 0.84))
         self.ax = ax
         (x0, x1), (y0, y1) = arena_limits(result)
         ax.set_xlim(x0, x1)
