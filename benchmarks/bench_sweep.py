@@ -4,6 +4,7 @@ Run from the repository root::
 
     python benchmarks/bench_sweep.py            # scenario5 (optimal leaders), 50 trials
     python benchmarks/bench_sweep.py --both     # also leaders.selection=optimal,random
+    python benchmarks/bench_sweep.py --repeat 3 # best of 3 of each (a shared machine)
 
 Each timing writes a fresh sweep folder (figures off) and checks that the tables of every
 job count are byte-identical.  It prints the machine (CPU model, cores, load average
@@ -28,6 +29,7 @@ from rendezvous import __version__
 from rendezvous.sweep import run_sweep
 
 TRIALS = 50
+REPEAT = int(sys.argv[sys.argv.index("--repeat") + 1]) if "--repeat" in sys.argv else 1
 
 
 def machine() -> str:
@@ -51,11 +53,21 @@ def load() -> str:
         return "load average unknown"
 
 
+def _cpu() -> float:
+    t = os.times()  # this process and its finished children (the pool's workers)
+    return t.user + t.system + t.children_user + t.children_system
+
+
 def timed(sets, jobs, root):
     out = Path(root) / f"sweep-{len(sets)}-{jobs}"
-    t0 = time.perf_counter()
+    if out.exists():
+        import shutil
+
+        shutil.rmtree(out)
+    c0, t0 = _cpu(), time.perf_counter()
     res = run_sweep("scenario5", TRIALS, out, sets=sets, jobs=jobs, figures=False)
-    return time.perf_counter() - t0, res, (out / "results.csv").read_bytes()
+    wall, cpu = time.perf_counter() - t0, _cpu() - c0
+    return wall, cpu, trial_seconds(out), res, (out / "results.csv").read_bytes()
 
 
 def trial_seconds(out: Path) -> float:
@@ -77,14 +89,15 @@ def main() -> int:
             label = " ".join(f"--set {s}" for s in sets) or "(optimal leaders)"
             tables, secs = [], []
             for jobs in (1, 2):
-                s, res, table = timed(sets, jobs, root)
+                runs = [timed(sets, jobs, root) for _ in range(REPEAT)]
+                s, cpu, own, res, table = min(runs, key=lambda r: r[0])  # least disturbed
                 tables.append(table)
                 secs.append(s)
                 steps = sum(r["steps"] for r in res.rows if r["status"] == "ok")
-                own = trial_seconds(Path(root) / f"sweep-{len(sets)}-{jobs}")
-                print(f"scenario5 {TRIALS} trials {label:<40} jobs={jobs}: {s:6.2f} s "
-                      f"({len(res.rows)} runs, {steps:,} steps, {steps / s:,.0f} steps/s; "
-                      f"wall x jobs / sum of trial times = {s * jobs / own:.2f})")
+                print(f"scenario5 {TRIALS} trials {label:<40} jobs={jobs}: {s:6.2f} s wall, "
+                      f"{cpu:6.2f} s CPU ({len(res.rows)} runs, {steps:,} steps, "
+                      f"{steps / s:,.0f} steps/s; wall x jobs / sum of trial times = "
+                      f"{s * jobs / own:.2f})")
             same = tables[0] == tables[1]
             ok &= same
             print(f"  speed-up of 2 jobs over 1: {secs[0] / secs[1]:.2f}x; "
