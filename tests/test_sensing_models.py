@@ -173,3 +173,57 @@ def test_bearing_only_needs_a_bearing_controller(tmp_path):
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 2 and "Traceback" not in p.stderr
     assert "bearings only" in p.stderr
+
+
+# ------------------------------------------------------------ frames that turn --
+def _unicycle_scenario(barrier: bool, frames: str = "aligned"):
+    data = tiny_scenario()
+    # not collinear: a robot queued straight behind another is a barrier deadlock
+    data["robots"]["deployment"]["positions"] = [[0, 0], [0.6, 0], [-0.5, 0.3], [0.3, 0.5],
+                                                 [0.2, -0.6], [1.1, 0.3]]
+    data["dynamics"] = {"model": "unicycle"}
+    data["safety"] = {"barrier": barrier}
+    data["meeting"] = {"rule": "realizable"}
+    data["sensing"] = {"frames": frames}
+    data["arena"] = {"x": [-1.6, 1.6], "y": [-1.0, 1.0]}
+    data["k_max"] = 1000
+    return data
+
+
+@pytest.mark.parametrize("barrier", [False, True])
+@pytest.mark.parametrize("frames", ["aligned", "random"])
+def test_unicycle_frames_turn_with_the_heading_and_change_nothing(barrier, frames):
+    """Issue 9 item 2: each unicycle senses in its body frame (angle = heading at the start
+    of the step, plus a fixed random angle with random frames); the run equals the run
+    with frames fixed to the world."""
+    st = rv.setup(_unicycle_scenario(barrier, frames))
+    turning = st.simulation()
+    assert turning._rotating
+    a = turning.run()
+    fixed = st.simulation()
+    fixed.rotate_frames = False
+    fixed.frames = None
+    fixed.reset()
+    b = fixed.run()
+    assert a.k_stop == b.k_stop and a.steps == b.steps
+    assert np.allclose(a.trajectory, b.trajectory, rtol=0, atol=1e-12)
+    assert np.allclose(a.physical.poses, b.physical.poses, rtol=0, atol=1e-12)
+    assert np.array_equal(a.handover_k, b.handover_k) and a.handover_k.size
+    # the frames really turned: the last step's frame angles are the headings at its start
+    h = a.physical.poses[-2, :, 2]
+    theta = h if st.frames is None else h + st.frames.theta
+    assert np.allclose(turning.sensor.frames.theta, theta)
+    assert np.ptp(a.physical.poses[:, :, 2], axis=0).max() > 0.5
+
+
+def test_turning_frames_really_rotate_what_the_controller_sees():
+    st = rv.setup(_unicycle_scenario(False))
+    sim = st.simulation()
+    sim.step()
+    sensor = sim.sensor
+    h = sim.dynamics.heading
+    rel = sensor.relative(np.array([1]), np.array([0]))[0]
+    w = sim.q[0] - sim.q[1]
+    c, s = np.cos(h[1]), np.sin(h[1])
+    assert np.allclose(rel, [c * w[0] + s * w[1], -s * w[0] + c * w[1]], atol=1e-12)
+    assert not np.allclose(rel, w)

@@ -141,7 +141,9 @@ def plot_trajectories(result, ax=None, show_trees: bool = True, title: str | Non
     whose robots do not track the root).
     """
     ax = _axes(ax, (5.5, 5.5))
-    q0 = result.initial_positions
+    # the robots' real positions (a unicycle's axle centres, issue 9; else the trajectory)
+    traj = getattr(result, "real_trajectory", result.trajectory)
+    q0 = result.initial_positions if traj is None else traj[0]
     colors, col = _group_colors(result)
     plot_obstacles(getattr(result, "obstacles", None), ax)
     if show_trees:
@@ -149,15 +151,15 @@ def plot_trajectories(result, ax=None, show_trees: bool = True, title: str | Non
         for c in kids:
             p = result.initial_parent[c]
             ax.plot(*np.stack([q0[c], q0[p]]).T, color=col[c], lw=0.8, ls=":", alpha=0.7)
-    if result.trajectory is not None:
-        traj = result.trajectory
+    if traj is not None:
         for i in range(result.n_robots):
             ax.plot(traj[:, i, 0], traj[:, i, 1], color=col[i], lw=1.0, alpha=0.9)
     ax.scatter(q0[:, 0], q0[:, 1], facecolors="none", edgecolors=col, s=30, lw=1.0, zorder=3)
     lead = result.leaders
     ax.scatter(q0[lead, 0], q0[lead, 1], c=[colors[i] for i in range(len(lead))], s=90,
                marker="o", edgecolors="k", zorder=4, label=leader_label)
-    qf = np.asarray(result.final_positions, dtype=float)
+    real_final = getattr(result, "final_real_positions", None)
+    qf = np.asarray(result.final_positions if real_final is None else real_final, dtype=float)
     ax.scatter(qf[:, 0], qf[:, 1], marker="X", c=col, edgecolors="k", s=55, lw=0.6,
                zorder=5, label="final positions")
     for i, d in enumerate(lead):
