@@ -339,3 +339,25 @@ def test_remaining_time_is_at_the_average_rate_of_the_phase():
     assert _remaining_text(3725.0, 1, 2) == "~1:02:05 left"
     assert _remaining_text(None, 0, 24) == "-:--:-- left"
     assert _remaining_text(5.0, 24, 24) == ""
+
+
+def test_run_out_reports_each_phase_to_the_progress(tmp_path, monkeypatch):
+    # the CLI hands its progress to every long phase: simulate, connectivity, figures
+    from typer.testing import CliRunner
+
+    import rendezvous.cli as cli_mod
+
+    seen = []
+
+    class Recording(cli_mod.DelayedProgress):
+        def __call__(self, done, total, phase=None):
+            seen.append(phase or self.main)
+            super().__call__(done, total, phase)
+
+    monkeypatch.setattr(cli_mod, "DelayedProgress", Recording)
+    res = CliRunner().invoke(cli_mod.app, ["run", "scenario2_m3", "--out", str(tmp_path / "r"),
+                                           "--no-progress"])
+    assert res.exit_code == 0, res.output
+    assert {"simulate", "connectivity", "figures"} <= set(seen)
+    assert seen.index("figures") > seen.index("simulate")
+    assert (tmp_path / "r" / "trajectories.png").is_file()

@@ -265,7 +265,11 @@ def run(
             try:
                 result = run_api(scenario, seed=seed, progress=progress)
                 if tmp is not None:
-                    result.save(tmp, figures=result.config.get("output", {}).get("figures", True))
+                    result.save(tmp, figures=False)
+                    if result.config.get("output", {}).get("figures", True):
+                        from .plotting import save_figures  # what save(figures=True) draws
+
+                        save_figures(result, tmp, progress=progress)  # phase "figures"
                     if animate:
                         from .replay import replay as replay_api
 
