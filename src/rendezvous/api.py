@@ -186,8 +186,12 @@ def deploy(scenario: Scenario, rng: np.random.Generator) -> np.ndarray:
         q = jittered_grid(r.count, d.spacing, d.jitter, rng,
                           origin=(a.x[0] + d.jitter, a.y[0] + d.jitter))
     else:
+        m = d.margin
+        if m and (2 * m >= a.x[1] - a.x[0] or 2 * m >= a.y[1] - a.y[0]):
+            raise ScenarioError(f"robots.deployment.margin {m:g} m leaves no room in the arena")
+        xr, yr = ((a.x[0] + m, a.x[1] - m), (a.y[0] + m, a.y[1] - m)) if m else (a.x, a.y)
         q = random_connected(
-            r.count, a.x, a.y, r.sensing_range, rng,
+            r.count, xr, yr, r.sensing_range, rng,
             min_separation=d.min_separation, max_tries=d.max_tries,
             obstacles=Obstacles.from_config(scenario.obstacles),
         )

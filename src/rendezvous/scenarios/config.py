@@ -169,13 +169,16 @@ class DeploymentConfig(_Strict):
 
     ``kind``: ``uniform`` (seeded, redrawn until connected), ``grid`` (jittered grid),
     ``explicit`` (``positions``), ``file`` (CSV or ``.npy`` at ``file``, relative to the
-    scenario file).
+    scenario file).  ``margin`` (``uniform`` only): draw the positions at least this far
+    inside the arena's walls (m; the Robotarium presets keep a unicycle's axle, ``l``
+    behind its look-ahead point, inside the arena at the start).
     """
 
     kind: Literal["uniform", "grid", "explicit", "file"] = "uniform"
     positions: list[tuple[float, float]] | None = None
     file: str | None = None
     min_separation: float = Field(0.0, ge=0.0)
+    margin: float = Field(0.0, ge=0.0, description="m, uniform only")
     spacing: float | None = Field(None, gt=0.0)
     jitter: float = Field(0.0, ge=0.0)
     max_tries: int = Field(10000, ge=1)
@@ -190,7 +193,17 @@ class DeploymentConfig(_Strict):
             raise ValueError("deployment kind 'grid' needs 'spacing'")
         if self.kind not in ("explicit",) and self.positions is not None:
             raise ValueError(f"'positions' is only read with kind 'explicit', not {self.kind!r}")
+        if self.margin and self.kind != "uniform":
+            raise ValueError(f"'margin' is only read with kind 'uniform', not {self.kind!r}")
         return self
+
+    @model_serializer(mode="wrap")
+    def _without_zero_margin(self, handler):
+        # margin 0 (the default) is left out, so configurations without it resolve as before
+        d = handler(self)
+        if not self.margin:
+            d.pop("margin", None)
+        return d
 
 
 class RobotsConfig(_Strict):
