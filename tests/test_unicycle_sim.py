@@ -178,3 +178,16 @@ def test_trajectory_figure_draws_the_real_paths(s2):
     for i, line in enumerate(paths):
         assert np.array_equal(line.get_xdata(), s2.physical.poses[:, i, 0])
         assert np.array_equal(line.get_ydata(), s2.physical.poses[:, i, 1])
+
+
+def test_summary_recording_measures_the_same_figures(s2):
+    data = on_testbed("scenario2_m3")
+    data["output"] = {"record": "summary"}
+    r = run(data)
+    assert r.trajectory is None and r.physical.poses is None and r.real_trajectory is None
+    a, b = r.to_dict(), s2.to_dict()
+    for key in ("k_stop", "k_meet_realizable", "min_pair_distance",
+                "min_collision_center_distance", "arena_exits", "wheel_saturated_steps"):
+        assert a[key] == b[key], key
+    assert r.d_sum == s2.d_sum
+    assert np.array_equal(r.physical.final_real_positions, s2.physical.final_real_positions)

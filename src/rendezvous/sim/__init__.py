@@ -3,7 +3,8 @@
 :mod:`~rendezvous.sim.engine` (the step loop), :mod:`~rendezvous.sim.log` (the record the
 engine fills, from which a :class:`~rendezvous.results.RunResult` is built),
 :mod:`~rendezvous.sim.events` (one class per event kind, with its validation and effect),
-:mod:`~rendezvous.sim.faults` (what events do to the engine's graph, trees and groups).
+:mod:`~rendezvous.sim.faults` (what events do to the engine's graph, trees and groups),
+:mod:`~rendezvous.sim.meeting` (the paper's and the realizable meeting rules, issue 9).
 """
 
 from .engine import Simulation, StepInfo
