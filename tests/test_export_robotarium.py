@@ -446,3 +446,31 @@ def test_twenty_robots_three_groups_that_do_not_gather(tmp_path):
     assert info.duration == pytest.approx(1500 * 0.033)
     assert "does not gather within k_max = 1500" in info.summary()
     assert result.min_collision_center_distance > 0.135
+
+
+@pytest.mark.parametrize("preset", ["robotarium_s2_m2", "robotarium_s1_n10"])
+def test_the_robotarium_presets_export_and_pass_the_standin(tmp_path, monkeypatch, preset):
+    """Issue 9's acceptance check: ``rendezvous export robotarium robotarium_s2_m2 --out
+    x.py`` writes a script that passes the CI stand-in test, and the script's run is the
+    project's."""
+    import rendezvous as rv
+
+    monkeypatch.chdir(tmp_path)
+    res = CliRunner().invoke(app, ["export", "robotarium", preset, "--out", "x.py",
+                                   "--no-progress"])
+    assert res.exit_code == 0, res.output
+    assert ("20 robots" if preset.startswith("robotarium_s2") else "10 robots") in res.output
+    proc, report = run_script(tmp_path / "x.py", tmp_path)
+    assert "Your script will run on the Robotarium!" in proc.stdout
+    assert report["will_run"] and report["errors"] == {}
+    calls = report["calls"]
+    assert calls.count("get_poses") == calls.count("step") == report["iterations"]
+    assert calls[-1] == "debug" and "barrier_default_boundary" not in calls
+    metrics = np.load(tmp_path / "rendezvous_metrics.npy")[0]
+    assert metrics["terminated"] and metrics["arena_exits"] == 0
+    assert metrics["min_collision_center_distance"] > 0.135
+    result = rv.run(preset)
+    assert result.converged and result.k_stop == metrics["steps"]
+    assert f"gathers at k = {result.k_stop}" in res.output
+    np.testing.assert_allclose(np.load(tmp_path / "rendezvous_poses.npy"), result.poses,
+                               rtol=0, atol=1e-9)
