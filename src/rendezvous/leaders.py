@@ -307,29 +307,23 @@ class LeaderSelection:
 # --------------------------------------------------------------------------------------
 
 
-def _as_table(graph_or_table) -> np.ndarray:
-    if sp.issparse(graph_or_table):
-        if graph_or_table.ndim != 2 or graph_or_table.shape[0] != graph_or_table.shape[1]:
-            raise ScenarioError(
-                f"the graph must be a square (N, N) matrix, got shape {graph_or_table.shape}"
-            )
-        t = shortest_path_table(graph_or_table)
-    else:
-        t = np.asarray(graph_or_table, dtype=float)
-        if t.ndim != 2 or t.shape[0] != t.shape[1]:
-            raise ScenarioError(
-                f"the table must be a square (N, N) array, got shape {t.shape}"
-            )
-        if np.isnan(t).any():
-            raise ScenarioError("the table contains NaN distances")
-        if (t < 0).any():
-            raise ScenarioError("the table contains negative distances")
-        if np.any(np.diag(t) != 0):
-            i = int(np.flatnonzero(np.diag(t) != 0)[0])
-            raise ScenarioError(
-                f"the table's diagonal must be zero (T_b(i, i) = 0), but T_b({i}, {i}) = "
-                f"{t[i, i]:g}"
-            )
+def _as_table(table) -> np.ndarray:
+    """A given (dense) table ``T_b``, checked (a graph goes through :func:`_check_graph`)."""
+    t = np.asarray(table, dtype=float)
+    if t.ndim != 2 or t.shape[0] != t.shape[1]:
+        raise ScenarioError(
+            f"the table must be a square (N, N) array, got shape {t.shape}"
+        )
+    if np.isnan(t).any():
+        raise ScenarioError("the table contains NaN distances")
+    if (t < 0).any():
+        raise ScenarioError("the table contains negative distances")
+    if np.any(np.diag(t) != 0):
+        i = int(np.flatnonzero(np.diag(t) != 0)[0])
+        raise ScenarioError(
+            f"the table's diagonal must be zero (T_b(i, i) = 0), but T_b({i}, {i}) = "
+            f"{t[i, i]:g}"
+        )
     if t.shape[0] == 0:
         raise ScenarioError("no robots: the graph or table is empty")
     if np.isinf(t).any():
