@@ -15,6 +15,8 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
     ("scenario4_herding.py", ["s4.png"], "s4.png"),
     ("scenario1_compare.py", ["1", "s1"], "s1/table.csv"),
     ("scenario5_monte_carlo.py", ["1", "s5"], "s5/aggregate.md"),
+    ("robotarium_unicycle_compare.py", ["1", "rc", "--k-max", "200", "--diagnose"],
+     "rc/unicycle/table.csv"),
 ])
 def test_example_runs(tmp_path, script, args, expect):
     p = subprocess.run([sys.executable, str(EXAMPLES / script), *args], cwd=tmp_path,

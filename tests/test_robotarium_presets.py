@@ -1,0 +1,171 @@
+"""The Robotarium presets (issue 9 item 6): Scenarios 1 and 2 re-laid for the testbed.
+
+Each preset is valid, its seeded deployments are valid for the testbed (inside the arena
+with the export's start margin, look-ahead points at least the safety radius apart,
+collision centres apart, connected at ``S_R``), its runs in the project's simulator with
+unicycles and barriers never collide or leave the arena and gather by the realizable
+meeting rule where they gather, and ``rendezvous export robotarium`` accepts it.
+
+Not every deployment gathers: the barrier shares each avoidance between both robots, so
+the robots pressing on a leader push it, sometimes into a wall or a corner, where the
+realizable rule's disk of radius ``R(n)`` around the leader does not fit the group
+(docs/robotarium.md, "Deployments that do not gather").  The seeds below that gather
+were found by running seeds 0-10; the preset seeds that do not are marked ``xfail``
+(strict), so they report when the engine or the rule changes that.
+"""
+
+from __future__ import annotations
+
+import ast
+from functools import lru_cache
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from rendezvous.api import setup
+from rendezvous.cli import app
+from rendezvous.export import robotarium as rx
+from rendezvous.graph import disk_graph, is_connected
+from rendezvous.scenarios import list_presets, load_scenario
+from rendezvous.sim.meeting import realizable_radius
+
+PRESETS = ["robotarium_s1_n10", "robotarium_s1_n20", "robotarium_s2_m2", "robotarium_s2_m3"]
+SIZES = {"robotarium_s1_n10": (10, 1), "robotarium_s1_n20": (20, 1),
+         "robotarium_s2_m2": (20, 2), "robotarium_s2_m3": (20, 3)}
+#: seeds whose runs gather (found by running seeds 0-10 of each preset)
+GATHERING = {"robotarium_s1_n10": [0, 1, 3], "robotarium_s1_n20": [1, 2, 3],
+             "robotarium_s2_m2": [0, 3, 4]}
+#: presets whose own seed (0) does not gather: a leader pushed against the walls
+NOT_GATHERING_AT_SEED_0 = {"robotarium_s1_n20", "robotarium_s2_m3"}
+X0, X1, Y0, Y1 = rx.TESTBED["arena"]
+
+
+@lru_cache(maxsize=None)
+def simulated(name: str, seed: int):
+    st = setup(name, seed)
+    return st, st.simulation().run(config=st.resolved_config(), seed=seed)
+
+
+@lru_cache(maxsize=None)
+def exported(name: str, tmp: str):
+    return rx.export_robotarium(name, f"{tmp}/{name}.py")
+
+
+@pytest.mark.parametrize("name", PRESETS)
+def test_preset_is_listed_with_the_testbed_settings(name):
+    assert name in list_presets() and "Robotarium" in list_presets()[name]
+    s = load_scenario(name)
+    n, m = SIZES[name]
+    assert s.robots.count == n <= rx.TESTBED["max_robots"] and s.leaders.count == m
+    assert s.leaders.selection == "optimal"
+    # the paper's settings (Sec. V-A): S_R, S_m (under the GRITSbot's 0.2 m/s), SSR, dt
+    assert s.robots.sensing_range == 0.8 and s.robots.max_speed == 0.1
+    assert s.safe_range == pytest.approx(0.5 * s.robots.sensing_range)
+    assert s.dt == rx.TESTBED["time_step"]
+    assert s.k_max * s.dt <= rx.TESTBED["max_seconds"]
+    assert s.dynamics.model == "unicycle"
+    assert s.dynamics.unicycle_parameters()["max_linear_speed"] == 0.2  # GRITSbot defaults
+    assert s.safety.barrier and s.safety.safety_radius == 0.2 and s.safety.boundary == "arena"
+    assert s.meeting.rule == "realizable"
+    # the barrier's walls lie inside the testbed's arena
+    assert X0 <= s.arena.x[0] < s.arena.x[1] <= X1 and Y0 <= s.arena.y[0] < s.arena.y[1] <= Y1
+    rx.check_scenario(s)  # everything the export reads from the scenario is accepted
+
+
+@pytest.mark.parametrize("seed", range(5))
+@pytest.mark.parametrize("name", PRESETS)
+def test_deployments_are_valid_for_the_testbed(name, seed):
+    st = setup(name, seed)
+    s = st.scenario
+    q = st.positions
+    n, m = SIZES[name]
+    assert q.shape == (n, 2) and len(st.forest.leaders) == m
+    r_s = s.safety.safety_radius
+    margin = s.robots.deployment.margin
+    assert margin >= 0.1
+    a = s.arena
+    assert (q[:, 0] >= a.x[0] + margin).all() and (q[:, 0] <= a.x[1] - margin).all()
+    assert (q[:, 1] >= a.y[0] + margin).all() and (q[:, 1] <= a.y[1] - margin).all()
+    d = np.linalg.norm(q[:, None] - q[None], axis=2)[np.triu_indices(n, 1)]
+    assert d.min() >= r_s
+    assert is_connected(disk_graph(q, s.robots.sensing_range))
+    # the engine's start poses (axles l behind the points, headings seeded) pass every
+    # start check of the export: inside the testbed's arena less START_MARGIN, points at
+    # least r_s apart, collision centres farther apart than 0.135 m
+    dyn = st.simulation().dynamics
+    poses = np.array(dyn.pose, dtype=float)
+    rx.check_export(poses, q, safety_radius=r_s)
+    wall = np.minimum.reduce([poses[:, 0] - X0, X1 - poses[:, 0], poses[:, 1] - Y0,
+                              Y1 - poses[:, 1]])
+    assert wall.min() >= rx.START_MARGIN + 0.05 - 1e-12  # 0.05 m to spare
+    # deterministic from the seed
+    assert np.array_equal(setup(name, seed).positions, q)
+
+
+def test_scenario2_presets_share_the_n20_deployment():
+    a = setup("robotarium_s1_n20", seed=3).positions
+    assert np.array_equal(a, setup("robotarium_s2_m2", seed=3).positions)
+    assert np.array_equal(a, setup("robotarium_s2_m3", seed=3).positions)
+
+
+@pytest.mark.parametrize("name, seed", [(n, s) for n, seeds in GATHERING.items() for s in seeds])
+def test_runs_gather_by_the_realizable_rule_without_collision_or_exit(name, seed):
+    st, res = simulated(name, seed)
+    s = st.scenario
+    assert res.physical.dynamics == "unicycle" and res.physical.barrier
+    assert res.physical.meeting_rule == "realizable"
+    assert res.min_collision_center_distance > rx.TESTBED["collision_distance"]
+    assert res.min_pair_distance > rx.TESTBED["collision_distance"] - 0.05
+    assert res.arena_exits == 0
+    # the real positions stayed inside the barrier's walls (the scenario's arena)
+    xy = res.physical.poses[..., :2]
+    assert (xy[..., 0] >= s.arena.x[0]).all() and (xy[..., 0] <= s.arena.x[1]).all()
+    assert (xy[..., 1] >= s.arena.y[0]).all() and (xy[..., 1] <= s.arena.y[1]).all()
+    assert res.converged and res.k_stop <= s.k_max
+    assert res.k_meet_realizable == res.k_stop
+    # the stop condition, checked here from the trajectory: every member within R(n) of
+    # its leader at k_stop (the groups do not change without events)
+    _reach, spacing = s.meeting.parameters(s.safety)
+    q = res.trajectory[res.k_stop]
+    root = st.forest.root
+    for lead in st.forest.leaders:
+        members = np.flatnonzero((root == lead) & (np.arange(root.size) != lead))
+        gap = np.linalg.norm(q[members] - q[lead], axis=1)
+        assert gap.max() <= realizable_radius(members.size, spacing) + 1e-12
+    # ... and it did not hold one step earlier
+    q = res.trajectory[res.k_stop - 1]
+    held = all(
+        np.linalg.norm(q[mm] - q[lead], axis=1).max() <= realizable_radius(mm.size, spacing)
+        for lead in st.forest.leaders
+        for mm in [np.flatnonzero((root == lead) & (np.arange(root.size) != lead))])
+    assert not held
+
+
+@pytest.mark.parametrize("name", PRESETS)
+def test_export_accepts_each_preset(name, tmp_path_factory):
+    """The export simulates the preset's own seed and refuses a collision or an exit, so
+    its success is also the safety check of seed 0."""
+    tmp = tmp_path_factory.getbasetemp()
+    e = exported(name, str(tmp))
+    assert e.n_robots == SIZES[name][0]
+    assert e.steps <= load_scenario(name).k_max and e.duration <= rx.TESTBED["max_seconds"]
+    ast.parse(e.path.read_text())
+
+
+@pytest.mark.parametrize("name", [
+    pytest.param(n, marks=pytest.mark.xfail(
+        strict=True, reason="a leader is pushed against the walls (docs/robotarium.md)"))
+    if n in NOT_GATHERING_AT_SEED_0 else n for n in PRESETS])
+def test_preset_seed_gathers(name, tmp_path_factory):
+    e = exported(name, str(tmp_path_factory.getbasetemp()))
+    assert e.converged
+
+
+def test_export_on_the_command_line(tmp_path):
+    out = tmp_path / "experiment.py"
+    res = CliRunner().invoke(app, ["export", "robotarium", "robotarium_s2_m2", "--out",
+                                   str(out), "--no-progress"])
+    assert res.exit_code == 0, res.output
+    assert "20 robots, estimated experiment" in res.output and "gathers at k =" in res.output
+    assert out.is_file()
