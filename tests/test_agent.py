@@ -1,0 +1,140 @@
+"""The robot agent (issue 10 items 1-2): messages, Algorithm 1 by flooding, each agent's
+own place in the forest, Algorithm 2 from its own sensing, the runtime's refusals."""
+
+import numpy as np
+import pytest
+
+from rendezvous.agent import AgentParams, RobotAgent, Sensing
+from rendezvous.agent.messages import (BROADCAST, EdgeDelta, HandOver, Heartbeat, Status,
+                                       decode, encode, size_of)
+from rendezvous.agent.runtime import agent_simulation, run_agents
+from rendezvous.api import setup
+from rendezvous.distributed import build_global_graph
+from rendezvous.errors import ScenarioError
+
+
+@pytest.mark.parametrize("msg,size", [
+    (EdgeDelta(3, BROADCAST, 2, ((0, 3, 0.5), (3, 7, 0.25))), 17 + 32),
+    (EdgeDelta(3, BROADCAST, 0, ()), 17),
+    (Status(1, 4, 12, 0, Status.CHILDREN_WITHIN_SSR), 18),
+    (HandOver(5, 2, 40, 2, 0), 21),
+    (Heartbeat(9, BROADCAST, 7), 13),
+])
+def test_messages_round_trip_with_documented_sizes(msg, size):
+    data = encode(msg)
+    assert len(data) == size == size_of(msg)
+    assert decode(data) == msg
+
+
+def _started(name, seed=0):
+    s = setup(name, seed)
+    sim, tr = agent_simulation(s)
+    sim.step()  # step 1 runs Algorithm 1 on A(0) first
+    return s, sim, tr
+
+
+@pytest.mark.parametrize("name", ["scenario1_n10", "scenario2_m2"])
+def test_every_agent_learns_the_graph_and_its_place(name):
+    s, sim, tr = _started(name)
+    ref = build_global_graph(s.graph)
+    g0 = s.graph
+    for a in tr.agents:
+        g = a.learnt_graph()
+        # the same graph, bit for bit (weights, order): the same Dijkstra ties (R11)
+        np.testing.assert_array_equal(g.indptr, g0.indptr)
+        np.testing.assert_array_equal(g.indices, g0.indices)
+        np.testing.assert_array_equal(g.data, g0.data)
+        assert a.a1_complete_round == ref.complete_round[a.robot_id]
+        # leaders by Algorithm 3 run by the agent itself, the same everywhere
+        np.testing.assert_array_equal(a.leaders, s.forest.leaders)
+        i = a.robot_id
+        assert a.root == s.forest.root[i]
+        assert a.is_leader == (i in s.forest.leaders)
+    assert tr.algorithm1_rounds == ref.rounds_to_detect
+    # Algorithm 1's records: one broadcast per robot per non-quiet round
+    assert tr.counts["EdgeDelta"] == sum(a.a1_complete_round + 1 for a in tr.agents)
+
+
+def test_initial_tree_is_the_library_forest():
+    s = setup("scenario2_m2", 0)
+    sim, tr = agent_simulation(s)
+    # step 1's Algorithm 1 without the control: the agents' places before any hand-over
+    from rendezvous.controllers.base import Observation
+
+    sim.sensor.update(sim.q)
+    obs = Observation(1, sim.sensor, sim.parent, sim.root, sim.active, sim.is_leader)
+    tr._sense(obs)
+    tr._algorithm1(1)
+    parent = np.array([a.parent for a in tr.agents])
+    np.testing.assert_array_equal(parent, s.forest.parent)
+    for a in tr.agents:
+        np.testing.assert_array_equal(sorted(a.children),
+                                      np.flatnonzero(s.forest.parent == a.robot_id))
+        gp = s.forest.parent[a.parent] if a.parent >= 0 else -1
+        assert a.grandparent == gp
+
+
+def _agent(i, parent, grandparent, children=()):
+    p = AgentParams(n_robots=4, safe_range=0.4, gain=1.0, mode="proportional", dt=0.033,
+                    max_speed=0.1, handover_radius=0.1)
+    a = RobotAgent(i, p, leader_rule=None)
+    a.parent, a.grandparent, a.children = parent, grandparent, set(children)
+    return a
+
+
+def _sense(a, k, pos, me):
+    ids = np.array([j for j in range(len(pos)) if j != me])
+    rel = np.array([pos[j] - pos[me] for j in ids])
+    a.sense(Sensing(k, ids, rel, np.empty(0, dtype=int)))
+
+
+def test_handover_within_eps_to_the_grandparent_and_notices():
+    pos = np.array([[0.0, 0.0], [0.3, 0.0], [0.35, 0.0]])  # 0 root, 1 <- 2
+    a = _agent(2, parent=1, grandparent=0)
+    _sense(a, 5, pos, 2)
+    v, out = a.control(5)
+    np.testing.assert_allclose(v, [-0.05, 0.0])  # Eq. 4 toward the parent
+    assert a.parent == 0
+    assert {m.to for m in out} == {1, 0}
+    assert all(isinstance(m, HandOver) and (m.old_parent, m.new_parent) == (1, 0) for m in out)
+    # the old parent drops the child, the new one adopts it
+    p1, p0 = _agent(1, 0, -1, children=[2]), _agent(0, -1, -1, children=[1])
+    p1.receive(out)
+    p0.receive(out)
+    assert p1.children == set() and p0.children == {1, 2}
+    # the new parent's status gives the child its new grandparent
+    _sense(p0, 6, pos, 0)
+    a.receive(p0.status(6))
+    assert a.grandparent == -1
+
+
+def test_no_handover_past_a_root_and_blocking():
+    pos = np.array([[0.0, 0.0], [0.05, 0.0], [0.6, 0.0]])
+    a = _agent(1, parent=0, grandparent=-1)
+    _sense(a, 1, pos, 1)
+    v, out = a.control(1)
+    assert out == [] and a.parent == 0 and v[0] < 0  # R9: never past a root
+    b = _agent(1, parent=0, grandparent=-1, children=[2])  # child 0.55 > SSR away
+    _sense(b, 1, pos, 1)
+    v, out = b.control(1)
+    assert np.all(v == 0) and out == []  # R8: blocked
+    st = b.status(1)
+    assert [m.to for m in st] == [2] and st[0].flags == 0 and st[0].parent == 0
+
+
+def test_runtime_deterministic_and_counts():
+    r1, s1 = run_agents("scenario1_n10", 1)
+    r2, s2 = run_agents("scenario1_n10", 1)
+    np.testing.assert_array_equal(r1.trajectory, r2.trajectory)
+    assert s1["messages"] == s2["messages"] and s1["bytes"] == s2["bytes"]
+    k, n = r1.steps, 10
+    assert s1["messages"]["Heartbeat"] == n * k
+    assert s1["bytes"]["Heartbeat"] == 13 * n * k
+    assert s1["messages"]["HandOver"] % 2 == 0
+
+
+@pytest.mark.parametrize("name,what", [("scenario3", "events"), ("scenario4_t1", "events")])
+def test_runtime_refuses_what_it_does_not_implement(name, what):
+    s = setup(name, 0)
+    with pytest.raises(ScenarioError, match=what):
+        agent_simulation(s)
