@@ -169,3 +169,26 @@ def test_export_on_the_command_line(tmp_path):
     assert res.exit_code == 0, res.output
     assert "20 robots, estimated experiment" in res.output and "gathers at k =" in res.output
     assert out.is_file()
+
+
+def test_deployment_margin():
+    """``robots.deployment.margin`` (uniform only) keeps the draw that far from the walls,
+    is left out of resolved configurations at its default 0 and refuses what leaves no room."""
+    from rendezvous.errors import RendezvousError
+    from rendezvous.scenarios.config import parse_scenario
+
+    base = {"arena": {"x": [0.0, 1.0], "y": [0.0, 1.0]}, "leaders": {"ids": [0]},
+            "controller": {"name": "consensus"},
+            "robots": {"count": 6, "sensing_range": 0.8, "deployment": {"kind": "uniform"}}}
+    assert "margin" not in parse_scenario(base).resolved()["robots"]["deployment"]
+    base["robots"]["deployment"]["margin"] = 0.3
+    q = setup(base, 1).positions
+    assert q.min() >= 0.3 and q.max() <= 0.7
+    assert parse_scenario(base).resolved()["robots"]["deployment"]["margin"] == 0.3
+    base["robots"]["deployment"]["margin"] = 0.5
+    with pytest.raises(RendezvousError, match="margin 0.5 m leaves no room"):
+        setup(base, 1)
+    grid = {**base, "robots": {"count": 4, "deployment": {"kind": "grid", "spacing": 0.2,
+                                                          "margin": 0.1}}}
+    with pytest.raises(RendezvousError, match="'margin' is only read with kind 'uniform'"):
+        parse_scenario(grid)
