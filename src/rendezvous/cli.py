@@ -451,7 +451,7 @@ def reproduce(
     from .reproduce import reproduce as reproduce_api
 
     with user_errors():
-        progress = DelayedProgress("reproduce", enabled=not no_progress, main="reproduce")
+        progress = DelayedProgress("Scenarios 1-5", enabled=not no_progress, main="reproduce")
         try:
             rep = reproduce_api(out_dir, quick=quick, jobs=jobs, progress=progress)
         finally:
