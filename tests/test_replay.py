@@ -137,3 +137,19 @@ def test_run_animate_writes_run_gif(tmp_path):
     im = Image.open(out / "run.gif")
     assert im.n_frames == 200  # 612 steps subsampled to the default limit
     assert (out / "run.json").exists()
+
+
+def test_changed_links_stay_highlighted_for_half_a_second(faulty):
+    from rendezvous.replay import hold_steps, recent_changes
+
+    steps = np.arange(faulty.steps + 1)
+    P = parents_at_steps(faulty, steps)
+    hold = hold_steps(faulty, steps)
+    assert hold == round(0.5 / faulty.dt)
+    R = recent_changes(P, steps, hold)
+    for k in (0, 26, 27, 26 + hold, 27 + hold, 101, 200, faulty.steps):
+        lo = max(k - hold, 1)
+        want = (P[lo:k + 1] != P[lo - 1:k]).any(axis=0) if k >= 1 else np.zeros(faulty.n_robots, bool)
+        np.testing.assert_array_equal(R[k], want, err_msg=str(k))
+    hk = int(faulty.handover_k[0])  # a hand-over acts at the end of its step: seen from k
+    assert R[hk, faulty.handover_robot[0]] and not R[hk - 1, faulty.handover_robot[0]]

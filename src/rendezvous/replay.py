@@ -12,8 +12,8 @@ costs ``O(F N + C)`` for ``F`` frames and ``C`` changes instead of ``F`` calls o
 with the core dependencies (Pillow comes with matplotlib) or an MP4 through the optional
 ``video`` extra (imageio with the ffmpeg that imageio-ffmpeg ships, offline).  Each frame
 shows the robots coloured by their current group, the current parent links (a link
-changed by a hand-over or regeneration since the previous frame drawn thick in black for
-a moment), leaders, mobility-faulty (red x), disconnected (orange square) and orphaned
+changed by a hand-over or regeneration drawn thick in black for half a second,
+:func:`recent_changes`), leaders, mobility-faulty (red x), disconnected (orange square) and orphaned
 (grey ring, R18) robots, obstacles (R19), herding goals (R14), the time and ``L(k)``
 (Eq. 13) in an inset.  Long runs are subsampled to at most ``max_frames`` frames (the
 first and the last step always included).
@@ -32,7 +32,7 @@ import numpy as np
 from .errors import RendezvousError, require
 
 __all__ = ["load_result", "frame_steps", "parents_at_steps", "roots_at_steps",
-           "status_at_steps", "replay", "STATUS", "ReplayError"]
+           "status_at_steps", "recent_changes", "replay", "STATUS", "ReplayError"]
 
 #: robot states of :func:`status_at_steps`
 STATUS = {"ok": 0, "mobility_fault": 1, "disconnected": 2, "orphan": 3}
@@ -162,6 +162,30 @@ def status_at_steps(result, steps) -> np.ndarray:
     return out
 
 
+def recent_changes(parents: np.ndarray, steps, hold_steps: int) -> np.ndarray:
+    """``(F, N)`` bool: robot ``i``'s parent link changed at a frame no more than
+    ``hold_steps`` steps before frame ``f`` (so a hand-over stays visible for a moment;
+    ``parents`` from :func:`parents_at_steps`, frames in increasing step order).
+
+    >>> p = np.array([[-1, 0, 0], [-1, 0, 1], [-1, 0, 1], [-1, 0, 1]])
+    >>> recent_changes(p, [0, 1, 2, 3], 1).astype(int).tolist()
+    [[0, 0, 0], [0, 0, 1], [0, 0, 1], [0, 0, 0]]
+    """
+    steps = np.asarray(steps, dtype=float)
+    changed = np.zeros(parents.shape, dtype=bool)
+    changed[1:] = parents[1:] != parents[:-1]
+    when = np.where(changed, steps[:, None], -np.inf)
+    last = np.maximum.accumulate(when, axis=0)  # step of the latest change, per robot
+    return (steps[:, None] - last) <= hold_steps
+
+
+def hold_steps(result, steps) -> int:
+    """Steps a changed link stays highlighted: half a second of simulated time, and at
+    least two frames' gaps."""
+    gap = int(np.median(np.diff(steps))) if len(steps) > 1 else 1
+    return max(int(round(0.5 / result.dt)), 2 * gap)
+
+
 def arena_limits(result, pad: float = 0.1) -> tuple[tuple[float, float], tuple[float, float]]:
     """The x and y limits that hold the arena of the config and every position."""
     pts = result.trajectory.reshape(-1, 2) if result.trajectory is not None else np.vstack(
@@ -192,6 +216,7 @@ class _Painter:
         self.parents = parents_at_steps(result, self.steps)
         self.roots = roots_at_steps(result, self.steps)
         self.status = status_at_steps(result, self.steps)
+        self.recent = recent_changes(self.parents, self.steps, hold_steps(result, self.steps))
         self.fig = Figure(figsize=size, dpi=dpi)
         self.canvas = FigureCanvasAgg(self.fig)
         ax = self.fig.add_axes((0.13, 0.1, 0.84, 0.84))
@@ -252,7 +277,7 @@ class _Painter:
         kids = np.flatnonzero(parent >= 0)
         segs = np.stack([q[kids], q[parent[kids]]], axis=1)
         self.links.set_segments(segs)
-        changed = kids[parent[kids] != self.parents[f - 1][kids]] if f > 0 else kids[:0]
+        changed = kids[self.recent[f][kids]]
         self.fresh.set_segments(np.stack([q[changed], q[parent[changed]]], axis=1))
         root = self.roots[f]
         gi = np.array([self.group_index.get(int(x), -1) for x in root.tolist()])

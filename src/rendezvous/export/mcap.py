@@ -10,8 +10,9 @@ topic                schema                  what
 ===================  ======================  ==============================================
 ``/scene``           ``foxglove.SceneUpdate``  per frame: robots (spheres coloured by group,
                                                leaders larger), the current tree's parent
-                                               links (line list; hand-overs and regenerations
-                                               of Algorithm 2 / R12 show as they happen),
+                                               links (line list; a link changed by a
+                                               hand-over of Algorithm 2 or a regeneration
+                                               (R12) thick for half a second),
                                                faulty and orphaned robots (R16-R18); at the
                                                first frame, the arena, obstacles (R19) and
                                                herding goals (R14), kept for the whole log
@@ -198,8 +199,8 @@ def export_mcap(source, out, max_frames: int | None = None) -> dict:
 
     from ..io import publish
     from ..plotting import _colors
-    from ..replay import (_need_trajectory, load_result, frame_steps, parents_at_steps,
-                          roots_at_steps, status_at_steps)
+    from ..replay import (_need_trajectory, frame_steps, hold_steps, load_result,
+                          parents_at_steps, recent_changes, roots_at_steps, status_at_steps)
 
     result = load_result(source)
     _need_trajectory(result)
@@ -207,6 +208,7 @@ def export_mcap(source, out, max_frames: int | None = None) -> dict:
     parents = parents_at_steps(result, steps)
     roots = roots_at_steps(result, steps)
     status = status_at_steps(result, steps)
+    recent = recent_changes(parents, steps, hold_steps(result, steps))
     traj = np.asarray(result.trajectory)
     n = int(result.n_robots)
     dt_ns = int(round(result.dt * _NS))
@@ -280,7 +282,7 @@ def export_mcap(source, out, max_frames: int | None = None) -> dict:
                 pts = []
                 for c in kids.tolist():
                     pts += [_p(q[c, 0], q[c, 1]), _p(q[parent[c], 0], q[parent[c], 1])]
-                fresh = kids[parent[kids] != parents[f - 1][kids]] if f > 0 else kids[:0]
+                fresh = kids[recent[f][kids]]
                 fpts = []
                 for c in fresh.tolist():
                     fpts += [_p(q[c, 0], q[c, 1]), _p(q[parent[c], 0], q[parent[c], 1])]

@@ -3,8 +3,8 @@
 :func:`write_view` writes one HTML file holding the page's script, its style and the
 run's data inline (no CDN, no network, no server: it opens from the disk).  For a run's
 folder the page draws the arena on a canvas: robots coloured by their current group,
-leaders larger, the current parent links (a link changed since the previous frame drawn
-thick: hand-overs of Algorithm 2 and regenerations, R12), mobility-faulty (x),
+leaders larger, the current parent links (a link changed by a hand-over of Algorithm 2
+or a regeneration, R12, drawn thick for half a second), mobility-faulty (x),
 disconnected (square) and orphaned (ring, R18) robots, obstacles (R19) and herding goals
 (R14); a time slider, play/pause and a speed choice (1x plays ``dt`` seconds per step);
 ``L(k)`` (Eq. 13) synchronized with the slider (a click on it seeks); hovering a robot
@@ -60,11 +60,12 @@ def _finite(a, digits: int | None = None) -> list:
 
 def run_page(result, max_frames: int | None = 1000, digits: int = 6) -> str:
     """The HTML page of one run (a :class:`RunResult`); positions rounded to ``digits``."""
-    from ..replay import (_need_trajectory, arena_limits, frame_steps, parents_at_steps,
-                          roots_at_steps, status_at_steps)
+    from ..replay import (_need_trajectory, arena_limits, frame_steps, hold_steps,
+                          parents_at_steps, recent_changes, roots_at_steps, status_at_steps)
 
     _need_trajectory(result)
     steps = frame_steps(result.steps, max_frames)
+    parents = parents_at_steps(result, steps)
     d = result.to_dict()
     name = (result.config or {}).get("name", "run")
     arena = (result.config or {}).get("arena") or {}
@@ -96,9 +97,10 @@ def run_page(result, max_frames: int | None = 1000, digits: int = 6) -> str:
         "steps": int(result.steps),
         "frames": steps.tolist(),
         "positions": _finite(np.asarray(result.trajectory)[steps], digits),
-        "parents": parents_at_steps(result, steps).ravel().tolist(),
+        "parents": parents.ravel().tolist(),
         "roots": roots_at_steps(result, steps).ravel().tolist(),
         "status": status_at_steps(result, steps).ravel().tolist(),
+        "recent": recent_changes(parents, steps, hold_steps(result, steps)).astype(int).ravel().tolist(),
         "leaders": [int(x) for x in result.leaders],
         "lyapunov": _finite(result.lyapunov, 6),
         "limits": [list(limits[0]), list(limits[1])],
