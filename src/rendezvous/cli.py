@@ -454,6 +454,11 @@ def reproduce(
         progress = DelayedProgress("Scenarios 1-5", enabled=not no_progress, main="reproduce")
         try:
             rep = reproduce_api(out_dir, quick=quick, jobs=jobs, progress=progress)
+        except KeyboardInterrupt:
+            progress.close()
+            err.print(f"interrupted: the report in {out_dir} is incomplete; run the same "
+                      "command again", markup=False, highlight=False)
+            raise typer.Exit(130) from None
         finally:
             progress.close()
         out.print(f"report written to {out_dir}/report.md and {out_dir}/report.html "
