@@ -130,3 +130,17 @@ def test_readme_headline_tables_quote_the_papers_numbers():
             quoted = [float(re.search(r"\[([\d.]+);", c).group(1)) for c in cells[1:5]]
             assert quoted == [row[k] for k in ("d_sum_mean", "d_sum_std", "k_stop_mean", "k_stop_std")]
     assert seen >= 30
+
+
+def test_cli_ctrl_c_is_one_line_and_status_130(tmp_path, monkeypatch):
+    import rendezvous.reproduce as mod
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(mod, "reproduce", interrupted)
+    r = CliRunner().invoke(app, ["reproduce", "--quick", "--out", str(tmp_path / "r"),
+                                 "--no-progress"])
+    assert r.exit_code == 130
+    assert r.output.strip().splitlines() == [
+        f"interrupted: the report in {tmp_path / 'r'} is incomplete; run the same command again"]

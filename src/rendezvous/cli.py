@@ -457,7 +457,7 @@ def reproduce(
         except KeyboardInterrupt:
             progress.close()
             err.print(f"interrupted: the report in {out_dir} is incomplete; run the same "
-                      "command again", markup=False, highlight=False)
+                      "command again", markup=False, highlight=False, soft_wrap=True)
             raise typer.Exit(130) from None
         finally:
             progress.close()
