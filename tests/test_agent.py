@@ -138,3 +138,55 @@ def test_runtime_refuses_what_it_does_not_implement(name, what):
     s = setup(name, 0)
     with pytest.raises(ScenarioError, match=what):
         agent_simulation(s)
+
+
+def kill_victim(name, seed, step):
+    """A non-leader whose loss at ``step`` leaves the survivors' sensing graph connected
+    (the one with the most children in the reference run's tree, then the lowest id)."""
+    from rendezvous.graph import disk_graph, is_connected
+
+    s = setup(name, seed)
+    sim = s.simulation()
+    for _ in range(step - 1):
+        sim.step()
+    q, n = sim.q, s.positions.shape[0]
+    best = None
+    for r in range(n):
+        if r in s.forest.leaders:
+            continue
+        keep = np.array([i for i in range(n) if i != r])
+        if not is_connected(disk_graph(q[keep], s.scenario.robots.sensing_range)):
+            continue
+        kids = int((sim.parent == r).sum())
+        if best is None or kids > best[0]:
+            best = (kids, r)
+    return best[1]
+
+
+@pytest.mark.parametrize("name", ["scenario1_n10", "scenario2_m2"])
+def test_killed_robot_detected_by_heartbeats_survivors_meet(name):
+    step, timeout = 100, 3
+    victim = kill_victim(name, 0, step)
+    r, st = run_agents(name, 0, kill={victim: step}, heartbeat_timeout=timeout)
+    # detected after `timeout` silent steps, Algorithm 1 re-run among the survivors
+    assert [k for k, _, _ in st["rebuilds"]] == [step + timeout]
+    assert st["rebuilds"][0][1] == [victim]
+    assert r.k_stop is not None
+    n = r.final_positions.shape[0]
+    survivors = [i for i in range(n) if i != victim]
+    leaders = set(int(x) for x in r.leaders)
+    for i in survivors:
+        lead = int(r.final_root[i])
+        assert lead in leaders  # nobody orphaned
+        d = np.linalg.norm(r.final_positions[i] - r.final_positions[lead])
+        assert d <= 0.1 + 1e-12  # every survivor meets its leader (Eq. 15)
+    assert int(r.final_root[victim]) == -1
+    # the victim stood still from its death on
+    np.testing.assert_array_equal(r.trajectory[step - 1, victim], r.trajectory[-1, victim])
+
+
+def test_heartbeats_without_faults_change_nothing():
+    r0, _ = run_agents("scenario1_n10", 0)
+    r1, st = run_agents("scenario1_n10", 0, heartbeat_timeout=1)
+    assert st["rebuilds"] == []
+    np.testing.assert_array_equal(r0.trajectory, r1.trajectory)

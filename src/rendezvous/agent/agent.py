@@ -71,7 +71,9 @@ class AgentParams:
 
     ``safe_range`` (SSR, R8), ``gain`` (Eq. 4, R3), ``mode`` (``proportional`` or
     ``constant_speed``), ``dt``, ``max_speed`` (``S_m``), ``handover_radius`` (``eps``,
-    or the realizable rule's reach, R9), ``n_robots``.
+    or the realizable rule's reach, R9), ``n_robots``, ``heartbeat_timeout`` (steps
+    without a heartbeat after which a robot is treated as a communication fault;
+    ``None``: never).
     """
 
     n_robots: int
@@ -81,6 +83,7 @@ class AgentParams:
     dt: float
     max_speed: float
     handover_radius: float
+    heartbeat_timeout: int | None = None
 
 
 @dataclass
@@ -117,6 +120,9 @@ class RobotAgent:
     a1_round: int = 0
     a1_complete_round: int = 0  # the last round in which something new arrived
     last_heard: dict = field(default_factory=dict)  # robot -> step of its last heartbeat
+    faulty: set = field(default_factory=set)  # robots this agent treats as faulty
+    joined: int = 0  # the step before this agent's first Algorithm 1
+    rebuilds: int = 0  # forests rebuilt after a fault
     sensing: Sensing | None = None
     _pending: list = field(default_factory=list)  # records learnt, to send next round
 
@@ -131,12 +137,16 @@ class RobotAgent:
         measured distance) sent whole to the neighbours (Algorithm 1, Step 1)."""
         s = self.sensing
         me = self.robot_id
+        if self.leaders is None:
+            self.joined = s.step - 1
         self.edges = {}
         self.a1_done = False
         self.a1_round = 0
         self.a1_complete_round = 0
         for j in s.neighbors:
             j = int(j)
+            if j in self.faulty:
+                continue
             r = s.lookup(j)
             # disk_graph's norm (np.linalg.norm along axis 1; the 1-D call takes another
             # path, a dot product, that can differ in the last bit): the same weight as A
@@ -192,7 +202,11 @@ class RobotAgent:
         from ..grouping import build_forest
 
         graph = self.learnt_graph()
-        leaders = np.asarray(self.leader_rule(graph), dtype=np.intp)
+        if self.leaders is None:
+            leaders = np.asarray(self.leader_rule(graph), dtype=np.intp)
+        else:  # after a fault: the same leaders, less the faulty ones (R12)
+            leaders = np.array([d for d in self.leaders if d not in self.faulty], dtype=np.intp)
+            self.rebuilds += 1
         forest = build_forest(graph, leaders, require_connected=False)
         me = self.robot_id
         self.leaders = forest.leaders.copy()
@@ -218,6 +232,23 @@ class RobotAgent:
                     self.grandparent = m.parent
             elif isinstance(m, Heartbeat):
                 self.last_heard[m.sender] = m.step
+
+    def check_faults(self, k: int) -> set:
+        """Robots newly treated as faulty at the start of step ``k``: no heartbeat for
+        ``heartbeat_timeout`` steps (heartbeats reach every robot, so the silence of any
+        robot is seen by all at the same step).  A non-empty answer starts Algorithm 1
+        again among the survivors, then the forest is rebuilt from their graph."""
+        t = self.params.heartbeat_timeout
+        if t is None:
+            return set()
+        new = set()
+        for j in range(self.params.n_robots):
+            if j == self.robot_id or j in self.faulty:
+                continue
+            if (k - 1) - self.last_heard.get(j, self.joined) >= t:
+                new.add(j)
+        self.faulty |= new
+        return new
 
     def heartbeat(self, k: int) -> Heartbeat:
         return Heartbeat(self.robot_id, BROADCAST, k)

@@ -77,7 +77,7 @@ def leader_rule(setup):
     return rule
 
 
-def agent_params(setup) -> AgentParams:
+def agent_params(setup, heartbeat_timeout=None) -> AgentParams:
     s = setup.scenario
     ctrl = setup.make_controller()
     meeting = setup.meeting_rule()
@@ -89,12 +89,13 @@ def agent_params(setup) -> AgentParams:
         dt=s.dt,
         max_speed=s.robots.max_speed,
         handover_radius=meeting.reach if meeting.realizable else s.merge_radius,
+        heartbeat_timeout=heartbeat_timeout,
     )
 
 
-def make_agents(setup, rule=None) -> list[RobotAgent]:
+def make_agents(setup, rule=None, heartbeat_timeout=None) -> list[RobotAgent]:
     """One :class:`RobotAgent` per robot of the set-up."""
-    params = agent_params(setup)
+    params = agent_params(setup, heartbeat_timeout)
     rule = leader_rule(setup) if rule is None else rule
     return [RobotAgent(i, params, rule) for i in range(params.n_robots)]
 
@@ -103,25 +104,40 @@ class AgentTransport(Controller):
     """The in-process transport: plugged into the engine in place of a controller, it
     runs the agents' rounds (module docstring) and returns their commands.
 
+    Parameters
+    ----------
+    agents : list of RobotAgent
+    kill : dict, optional
+        ``{robot: step}``: the robot's program stops at the start of that step (a crash,
+        as SIGKILL over ROS 2): it sends nothing more and the world holds it still and
+        stops counting it (a communication fault, R16-R17).  The survivors notice only
+        through the missing heartbeats (``heartbeat_timeout``).
+
     Attributes
     ----------
     counts : Counter
         Messages sent per record kind; ``bytes`` the same in bytes (wire sizes,
         :mod:`rendezvous.agent.messages`).
     algorithm1_rounds : int
-        Rounds until every agent had its quiet round.
+        Rounds of the first Algorithm 1 until every agent had its quiet round.
+    rebuilds : list of (step, faulty robots, rounds)
+        Algorithm 1 re-runs after a fault.
     """
 
     name = "hierarchical"
 
-    def __init__(self, agents: list[RobotAgent]):
+    def __init__(self, agents: list[RobotAgent], kill: dict | None = None):
         self.agents = agents
+        self.kill = dict(kill or {})
+        self.world = None  # the engine, set by agent_simulation (the world's bookkeeping)
 
     def reset(self, problem, rng) -> None:
         super().reset(problem, rng)
         self.counts = Counter()
         self.bytes = Counter()
         self.algorithm1_rounds = 0
+        self.rebuilds: list = []
+        self.dead: set[int] = set()
         self._mail: dict[int, list] = defaultdict(list)
         self._started = False
         self._neighbors: list[np.ndarray] = []
@@ -132,13 +148,21 @@ class AgentTransport(Controller):
         self.counts[kind] += 1
         self.bytes[kind] += size_of(msg)
         if msg.to == BROADCAST:
-            for j in self._neighbors[msg.sender]:
-                self._mail[int(j)].append(msg)
-        else:
+            # heartbeats reach every robot; other broadcasts the sender's neighbours
+            targets = (range(len(self.agents)) if kind == "Heartbeat"
+                       else self._neighbors[msg.sender])
+            for j in targets:
+                j = int(j)
+                if j != msg.sender and j not in self.dead:
+                    self._mail[j].append(msg)
+        elif msg.to not in self.dead:
             self._mail[msg.to].append(msg)
 
     def _take(self, i: int) -> list:
         return self._mail.pop(i, [])
+
+    def _alive(self) -> list[RobotAgent]:
+        return [a for a in self.agents if a.robot_id not in self.dead]
 
     def _sense(self, obs: Observation) -> None:
         sensor = obs.sensor
@@ -156,8 +180,8 @@ class AgentTransport(Controller):
         for i, a in enumerate(self.agents):
             a.sense(Sensing(obs.k, ids[i], rel[i], self._neighbors[i]))
 
-    def _algorithm1(self, k: int) -> None:
-        agents = self.agents
+    def _algorithm1(self, k: int) -> int:
+        agents = self._alive()
         for a in agents:
             self._post(a.start_algorithm1(), k)
         rounds = 0
@@ -169,45 +193,87 @@ class AgentTransport(Controller):
                 if out is not None:
                     self._post(out, k)
         self._mail.clear()  # deltas to robots already done carry nothing new
-        self.algorithm1_rounds = rounds
+        return rounds
+
+    def _die(self, k: int) -> None:
+        for r, step in self.kill.items():
+            if step == k and r not in self.dead:
+                self.dead.add(r)
+                self._mail.pop(r, None)
+                w = self.world
+                if w is not None:  # the world holds it still and stops counting it
+                    w.active[r] = False
+                    w.comm_down[r] = True
+                    w._refresh_masks()
+
+    def _rebuild(self, k: int, faulty: set) -> None:
+        rounds = self._algorithm1(k)
+        self.rebuilds.append((k, sorted(faulty), rounds))
+        w = self.world
+        if w is None:
+            return
+        parent = np.array([a.parent for a in self.agents], dtype=np.intp)
+        root = np.array([a.root for a in self.agents], dtype=np.intp)
+        for r in self.dead:  # the world's record of a dead robot: no tree, no group
+            parent[r] = -1
+            root[r] = -1
+        changed = np.flatnonzero(parent != w.parent)
+        if changed.size:  # a regeneration acts at the start of step k (R12)
+            w.log.regen_log.append((k, changed, w.parent[changed], parent[changed]))
+        w.parent = parent
+        w.root = root
+        w._refresh_masks()
 
     # -------------------------------------------------------------------- step --
     def step(self, obs: Observation) -> Command:
         k = obs.k
-        agents = self.agents
+        self._die(k)
         self._sense(obs)
         if not self._started:
-            self._algorithm1(k)
+            self.algorithm1_rounds = self._algorithm1(k)
             self._started = True
-        for a in agents:  # hand-over notices of step k - 1, heartbeats
-            self._post(a.heartbeat(k), k)
-        for a in agents:
+        else:
+            faulty = set()
+            for a in self._alive():  # missed heartbeats (the phase before P0)
+                faulty |= a.check_faults(k)
+            if faulty:
+                self._rebuild(k, faulty)
+        agents = self._alive()
+        for a in agents:  # P0: hand-over notices of step k - 1; heartbeat and status (R7)
             a.receive(self._take(a.robot_id))
-        for a in agents:  # the status round (R7)
+            self._post(a.heartbeat(k), k)
             for m in a.status(k):
                 self._post(m, k)
-        for a in agents:
+        v = np.zeros((len(self.agents), 2))
+        for a in agents:  # P1: the parent's status, heartbeats; Algorithm 2
             a.receive(self._take(a.robot_id))
-        v = np.empty((len(agents), 2))
-        for a in agents:
             v[a.robot_id], out = a.control(k)
             for m in out:
                 self._post(m, k)
-        parent = np.array([a.parent for a in agents], dtype=np.intp)
+        parent = np.array([a.parent for a in self.agents], dtype=np.intp)
+        for r in self.dead:
+            parent[r] = -1 if self.world is None else self.world.parent[r]
         return Command(v, parent)
 
 
-def agent_simulation(setup, agents=None):
-    """The engine with the agents in place of the controller: ``(simulation, transport)``."""
+def agent_simulation(setup, agents=None, *, kill=None, heartbeat_timeout=None):
+    """The engine with the agents in place of the controller: ``(simulation, transport)``.
+
+    ``kill`` and ``heartbeat_timeout``: see :class:`AgentTransport` and
+    :class:`~rendezvous.agent.agent.AgentParams`."""
     check_supported(setup)
-    transport = AgentTransport(make_agents(setup) if agents is None else agents)
+    if agents is None:
+        agents = make_agents(setup, heartbeat_timeout=heartbeat_timeout)
+    transport = AgentTransport(agents, kill=kill)
     sim = setup.simulation()
     sim.controller = transport
+    transport.world = sim
     sim.reset()
     return sim, transport
 
 
-def run_agents(scenario, seed: int | None = None, progress=None):
+def run_agents(scenario, seed: int | None = None, progress=None, *, kill=None,
+               heartbeat_timeout=None):
     """Run a scenario with every robot an agent (in-process): ``(RunResult, stats)``.
 
     ``stats`` holds the message counts and bytes per kind, the Algorithm 1 rounds and the
@@ -216,7 +282,7 @@ def run_agents(scenario, seed: int | None = None, progress=None):
     from ..api import setup as make_setup
 
     s = make_setup(scenario, seed)
-    sim, transport = agent_simulation(s)
+    sim, transport = agent_simulation(s, kill=kill, heartbeat_timeout=heartbeat_timeout)
     t0 = time.perf_counter()
     result = sim.run(progress=progress, config=s.resolved_config(), seed=s.seed)
     wall = time.perf_counter() - t0
@@ -226,6 +292,7 @@ def run_agents(scenario, seed: int | None = None, progress=None):
         "messages": dict(transport.counts),
         "bytes": dict(transport.bytes),
         "algorithm1_rounds": transport.algorithm1_rounds,
+        "rebuilds": [[k, f, r] for k, f, r in transport.rebuilds],
         "messages_per_robot_step": sum(transport.counts.values()) / (n * k),
         "bytes_per_robot_step": sum(transport.bytes.values()) / (n * k),
         "wall_time": wall,
