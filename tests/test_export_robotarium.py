@@ -231,6 +231,9 @@ def test_check_export_refusals(case, message):
     ({"meeting": {"rule": "paper"}}, "set 'meeting: {rule: realizable}'"),
     ({"dt": 0.05}, "set 'dt: 0.033'"),
     ({"sensing": {"model": "noisy", "range_std": 0.01}}, "sensing.model 'noisy'"),
+    ({"sensing": {"strict_range": True}}, "sensing.strict_range is not exported"),
+    ({"controller.mode": "bang_bang"}, "controller mode 'bang_bang' is not exported"),
+    ({"safety": {"barrier": True, "boundary": "off"}}, "must never touch"),
     ({"arena": {"x": [-2.0, 2.0], "y": [-1.0, 1.0]}}, "reaches outside the testbed"),
 ])
 def test_scenarios_the_script_cannot_reproduce_are_refused(tmp_path, changes, message):
