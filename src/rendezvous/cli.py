@@ -508,7 +508,7 @@ def view(
             webbrowser.open(path.resolve().as_uri())
 
 
-export_app = typer.Typer(no_args_is_help=True, help="Export a saved run to other tools' formats.")
+export_app = typer.Typer(no_args_is_help=True, help="Export a saved run to other tools' formats, or a scenario as a Robotarium experiment.")
 app.add_typer(export_app, name="export")
 
 
