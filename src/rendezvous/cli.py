@@ -534,9 +534,7 @@ def export_robotarium(
     seed: Optional[int] = typer.Option(None, "--seed", "-s", help="Override the scenario's seed."),
     no_progress: bool = typer.Option(False, "--no-progress", help="Never show a progress bar."),
 ):
-    """Write one self-contained Robotarium (rps 2.1.0) experiment script: checks the start
-    poses, simulates the scenario to estimate the experiment's length, refuses what the
-    testbed cannot run."""
+    """Write one self-contained Robotarium (rps 2.1.0) experiment script, after checking what the testbed can run."""
     from .export.robotarium import export_robotarium as export_api
 
     with user_errors():
