@@ -201,6 +201,25 @@ def arena_limits(result, pad: float = 0.1) -> tuple[tuple[float, float], tuple[f
 
 
 # ------------------------------------------------------------------------ drawing --
+_CORNERS = ((0.64, 0.74), (0.02, 0.74), (0.64, 0.02), (0.02, 0.02))  # inset origins (axes)
+
+
+def _emptiest_corner(result, xlim, ylim, w: float = 0.34, h: float = 0.24):
+    """The inset's place, the corner of the axes that the robots visit least over the run
+    (top right first on ties), and the legend's, the next emptiest corner."""
+    pts = np.asarray(result.trajectory)[:: max(1, result.steps // 200)].reshape(-1, 2)
+    u = (pts[:, 0] - xlim[0]) / (xlim[1] - xlim[0])
+    v = (pts[:, 1] - ylim[0]) / (ylim[1] - ylim[0])
+    pad = 0.03
+    counts = [int(((u > a - pad) & (u < a + w + pad) & (v > b - pad) & (v < b + h + pad)).sum())
+              for a, b in _CORNERS]
+    order = np.argsort(counts, kind="stable")
+    a, b = _CORNERS[int(order[0])]
+    return (a, b, w, h), _LEGEND_LOC[int(order[1])]
+
+
+_LEGEND_LOC = ("upper right", "upper left", "lower right", "lower left")
+
 class _Painter:
     """One figure whose artists are updated frame by frame (no re-plotting)."""
 
@@ -250,7 +269,8 @@ class _Painter:
                                zorder=7, lw=1.6, label="orphan")
         self.title = ax.set_title("", fontsize=10)
         # L(k) inset
-        ins = ax.inset_axes((0.64, 0.74, 0.34, 0.24))
+        where, legend_loc = _emptiest_corner(result, (x0, x1), (y0, y1))
+        ins = ax.inset_axes(where)
         ins.patch.set_alpha(0.85)
         k = np.arange(result.steps + 1)
         ins.plot(k, result.lyapunov, color="C0", lw=1.0)
@@ -261,7 +281,7 @@ class _Painter:
         ins.set_xlim(0, max(result.steps, 1))
         self.inset = ins
         if result.events or result.herding_goals:
-            ax.legend(loc="lower left", fontsize=7, framealpha=0.8)
+            ax.legend(loc=legend_loc, fontsize=7, framealpha=0.8)
         # blitting: the static parts are drawn once, the moving artists on a copy per frame
         self.moving = [self.links, self.fresh, self.dots, self.lead, self.mob, self.disc,
                        self.orph, self.title, self.cursor, self.dot]
