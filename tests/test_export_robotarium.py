@@ -147,8 +147,49 @@ def test_stop_radii_are_the_engine_meeting_rule():
 def test_realizable_met_is_inclusive():
     q = np.array([[0.0, 0.0], [0.25, 0.0], [0.0, 0.5]])
     root = np.array([0, 0, 0])
-    assert runtime.realizable_met(q, np.array([1]), root, np.array([0.25]))
-    assert not runtime.realizable_met(q, np.array([1, 2]), root, np.array([0.25, 0.25]))
+    one, two = np.array([1]), np.array([1, 2])
+    group = runtime.contact_groups(root, two)
+    assert runtime.realizable_met(q, one, root, np.array([0.25]), "disk", 0.25, group)
+    assert not runtime.realizable_met(q, two, root, np.array([0.25, 0.25]), "disk", 0.25, group)
+    # the cluster stop: robot 2 within the bound, but touching nobody
+    assert not runtime.realizable_met(q, two, root, np.array([0.5, 0.5]), "cluster", 0.3, group)
+    assert runtime.realizable_met(q, two, root, np.array([0.5, 0.5]), "cluster", 0.6, group)
+
+
+def test_the_cluster_stop_is_the_engine_meeting_rule():
+    from rendezvous.sim.meeting import MeetingRule, cluster_met
+
+    rng = np.random.default_rng(8)
+    met = not_met = disconnected = 0
+    for _ in range(400):
+        n = int(rng.integers(2, 21))
+        m = int(rng.integers(1, min(n, 3) + 1))
+        _parent, root, leaders = random_forest(rng, n, m)
+        # packs of robots around their leaders, some loose
+        q = rng.normal(0, 0.18, (n, 2)) + rng.uniform(-1, 1, (n, 1)) * (root[:, None] == 0)
+        counted, radius = runtime.stop_radii(root, leaders, 0.25)
+        group = runtime.contact_groups(root, counted)
+        # the engine's group array and bounds (Simulation._refresh_masks)
+        g = np.full(n, -1, dtype=np.intp)
+        g[counted] = root[counted]
+        lead = np.unique(root[counted])
+        g[lead] = lead
+        assert np.array_equal(group, g)
+        for stop in ("cluster", "disk"):
+            rule = MeetingRule("realizable", reach=0.25, spacing=0.25, stop=stop, contact=0.25)
+            bound = 2.0 * radius if stop == "cluster" else radius
+            assert np.array_equal(bound, rule.bounds(root[counted], n))
+            d = runtime.leader_distances(q, counted, root)
+            want = bool(np.all(d <= bound)) and (
+                stop == "disk" or cluster_met(q, counted, root[counted], 0.25, g))
+            got = runtime.realizable_met(q, counted, root, bound, stop, 0.25, group)
+            assert got == want
+            met += got
+            not_met += not got
+        connected = runtime.contact_connected(q, counted, root, 0.25, group)
+        assert connected == cluster_met(q, counted, root[counted], 0.25, g)
+        disconnected += not connected
+    assert met > 20 and not_met > 20 and disconnected > 20
 
 
 def test_inlined_source_needs_only_numpy():
@@ -164,7 +205,10 @@ def test_inlined_source_needs_only_numpy():
     want = runtime.hierarchical_step(q, parent, 0.4, 1.0, "proportional", 0.1, 0.033, 0.3)
     assert all(np.array_equal(g, w) for g, w in zip(got, want))
     counted, radius = namespace["stop_radii"](root, leaders, 0.25)
-    assert namespace["realizable_met"](q, counted, root, radius) in (True, False)
+    group = namespace["contact_groups"](root, counted)
+    for stop in ("cluster", "disk"):
+        assert (namespace["realizable_met"](q, counted, root, 2 * radius, stop, 0.25, group)
+                == runtime.realizable_met(q, counted, root, 2 * radius, stop, 0.25, group))
     assert namespace["pair_distance_min"](q) == runtime.pair_distance_min(q)
 
 
@@ -436,18 +480,23 @@ def test_the_seed_draws_the_engines_headings(tmp_path):
     assert not np.allclose(poses_a[0, :, 2], poses_b[0, :, 2])
 
 
-def test_twenty_robots_three_groups_that_do_not_gather(tmp_path):
-    """20 robots on a grid, three groups: behind the barriers two members of a group of
-    five stay outside its stop radius (robots blocked by robots), in the project's run
-    and in the script alike; the script ends at k_max, and the export says so."""
+@pytest.mark.parametrize("stop", ["cluster", "disk"])
+def test_twenty_robots_three_groups(tmp_path, stop):
+    """20 robots on a grid, three groups.  The cluster stop (the default) gathers them;
+    under the disk stop two members of a group of five stay outside its radius behind
+    the barriers (robots blocked by robots), in the project's run and in the script
+    alike: the script ends at k_max, and the export says so."""
     xs, ys = np.meshgrid([-0.8, -0.4, 0.0, 0.4, 0.8], [-0.6, -0.2, 0.2, 0.6])
     spec = scenario(**{"robots.count": 20, "leaders.count": 3, "k_max": 1500,
+                       "meeting.stop": stop,
                        "robots.deployment.positions": np.column_stack(
                            [xs.ravel(), ys.ravel()]).tolist()})
-    info, poses, result = export_run_compare(tmp_path, spec, converges=False)
+    info, poses, result = export_run_compare(tmp_path, spec, converges=stop == "cluster")
     assert info.n_robots == 20 and len(result.leaders) == 3
-    assert info.duration == pytest.approx(1500 * 0.033)
-    assert "does not gather within k_max = 1500" in info.summary()
+    assert f"STOP = {stop!r}" in (tmp_path / "experiment.py").read_text()
+    if stop == "disk":
+        assert info.duration == pytest.approx(1500 * 0.033)
+        assert "does not gather within k_max = 1500" in info.summary()
     assert result.min_collision_center_distance > 0.135
 
 

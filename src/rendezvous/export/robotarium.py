@@ -87,7 +87,8 @@ OUTPUT_FILES = ("rendezvous_poses.npy", "rendezvous_points.npy", "rendezvous_par
 
 #: The runtime functions copied into the script, in this order.
 _INLINED = (runtime.hierarchical_step, runtime.bound_speed, runtime.stop_radii,
-            runtime.leader_distances, runtime.realizable_met, runtime.pair_distance_min)
+            runtime.leader_distances, runtime.contact_groups, runtime.contact_connected,
+            runtime.realizable_met, runtime.pair_distance_min)
 
 
 class ExportError(RendezvousError, ValueError):
@@ -293,6 +294,7 @@ class _Plan:
     leaders: np.ndarray    # (M,)
     params: dict           # scalar parameters, in the script's order
     mode: str              # Eq. (4): proportional or constant_speed
+    stop: str              # the realizable stop: cluster or disk
     boundary: tuple        # the barrier's walls (x0, x1, y0, y1): the scenario's arena
     steps: int
     converged: bool
@@ -318,7 +320,7 @@ def _plan(scenario, seed, progress=None) -> _Plan:
         raise ExportError("the project's engine did not build the scenario's unicycles")
     poses = dyn.pose  # the engine's own start poses (headings given or seeded)
     points = np.array(sim.q0, dtype=float)
-    reach, spacing = sc.meeting.parameters(sc.safety)
+    rule = s.meeting_rule()  # the project's own resolved rule (reach, spacing, stop)
     ctrl = sc.controller.params
     dp = sc.dynamics.unicycle_parameters()
     params = {
@@ -327,8 +329,9 @@ def _plan(scenario, seed, progress=None) -> _Plan:
         "SAFE_RANGE": float(ctrl["safe_range"]),
         "GAIN": float(ctrl.get("gain", 1.0)),
         "EPS": float(sc.merge_radius),
-        "REACH": float(reach),
-        "SPACING": float(spacing),
+        "REACH": float(rule.reach),
+        "SPACING": float(rule.spacing),
+        "CONTACT": float(getattr(rule, "contact", rule.reach)),
         "SAFETY_RADIUS": float(sc.safety.safety_radius),
         "BARRIER_GAIN": float(sc.safety.gain),
         "PROJECTION_DISTANCE": float(dp["projection_distance"]),
@@ -360,7 +363,7 @@ def _plan(scenario, seed, progress=None) -> _Plan:
         parent=np.array(s.forest.parent, dtype=np.intp),
         root=np.array(s.forest.root, dtype=np.intp),
         leaders=np.array(s.forest.leaders, dtype=np.intp), params=params,
-        mode=str(ctrl.get("mode", "proportional")),
+        mode=str(ctrl.get("mode", "proportional")), stop=str(getattr(rule, "stop", "disk")),
         boundary=(float(sc.arena.x[0]), float(sc.arena.x[1]), float(sc.arena.y[0]),
                   float(sc.arena.y[1])), steps=steps,
         converged=bool(result.converged), max_steps=max_steps,
@@ -404,8 +407,8 @@ its parent in its group's shortest-path tree toward its group's leader, on its
 look-ahead point {l} m ahead of the axle; each command is bounded to S_m and filtered by
 the testbed's barrier certificate (look-ahead points at least {r_s} m apart, inside the
 arena).  The
-run ends at the first step at which every robot is within its group's packing radius of
-its leader (the realizable meeting rule), or after {max_steps} steps.  The project's own
+run ends at the first step at which every group has gathered by the realizable meeting
+rule ({stop_text}), or after {max_steps} steps.  The project's own
 simulation of the same scenario and seed {gathered}.
 
 Saved in the working folder (they come back with the experiment's data):
@@ -452,6 +455,8 @@ def main():
                               sim_in_real_time=True)
     ids = np.arange(N)
     counted, radius = stop_radii(ROOT, LEADERS, SPACING)
+    bound = 2.0 * radius if STOP == "cluster" else radius  # allowed distance to the leader
+    group = contact_groups(ROOT, counted)
     parent = PARENT.copy()
 
     poses = np.full((MAX_STEPS + 1, N, 3), np.nan)
@@ -493,7 +498,7 @@ def main():
         lyapunov[k] = d.sum()
         if k_meet_paper < 0 and (d.size == 0 or d.max() <= EPS):
             k_meet_paper = k
-        if realizable_met(q, counted, ROOT, radius):
+        if realizable_met(q, counted, ROOT, bound, STOP, CONTACT, group):
             k_meet_realizable = k
             break
     # stop the robots: one last step at zero velocity (every get_poses has its step)
@@ -541,7 +546,9 @@ def _parameter_block(plan: _Plan) -> str:
         ("MODE", repr(plan.mode), "Eq. (4): v = GAIN (q_parent - q), or constant speed"),
         ("EPS", p["EPS"], "the paper's meeting radius eps (m): k_meet_paper only"),
         ("REACH", p["REACH"], "realizable rule: hand over to the grandparent within (m)"),
-        ("SPACING", p["SPACING"], "realizable rule: ring spacing d of the stop radius (m)"),
+        ("SPACING", p["SPACING"], "realizable rule: ring spacing d of R(n) = d K(n) (m)"),
+        ("STOP", repr(plan.stop), "realizable stop: 'cluster' (contact, within 2 R(n)) or 'disk' (R(n))"),
+        ("CONTACT", p["CONTACT"], "cluster stop: robots closer than this touch (m)"),
         ("SAFETY_RADIUS", p["SAFETY_RADIUS"], "barrier: least distance of look-ahead points (m)"),
         ("BARRIER_GAIN", p["BARRIER_GAIN"], "barrier gain"),
         ("PROJECTION_DISTANCE", p["PROJECTION_DISTANCE"], "look-ahead point ahead of the axle (m)"),
@@ -571,6 +578,10 @@ def render_script(plan: _Plan, script_name: str = "experiment.py") -> str:
         script=script_name, n=plan.poses.shape[0], l=_num(p["PROJECTION_DISTANCE"]),
         r_s=_num(p["SAFETY_RADIUS"]), max_steps=plan.max_steps, gathered=gathered,
         parameters=_parameter_block(plan),
+        stop_text=("each robot connected to its leader through robots in contact, and "
+                   "within the diameter of its group's hexagonal packing of it"
+                   if plan.stop == "cluster" else
+                   "each robot within its group's hexagonal packing radius of its leader"),
         poses=_rows(plan.poses, "robot"), leaders=_ints(plan.leaders),
         parent=_ints(plan.parent), root=_ints(plan.root), runtime=_runtime_source(),
     )

@@ -6,7 +6,8 @@ numpy and ``rps``; nothing here imports from :mod:`rendezvous`.  The tests prove
 function equal to the library's own logic: :func:`hierarchical_step` to
 :class:`rendezvous.controllers.Hierarchical` (Algorithm 2, R7-R10), :func:`bound_speed`
 to :func:`rendezvous.controllers.base.saturate` (R2), :func:`stop_radii` and
-:func:`realizable_met` to the engine's realizable meeting rule, and the whole script, run
+:func:`realizable_met` (with :func:`contact_connected`) to the engine's realizable meeting
+rule (:mod:`rendezvous.sim.meeting`), and the whole script, run
 against the ``rps`` stand-in, to the project's unicycle + barrier run of the same scenario
 and seed.
 
@@ -144,9 +145,56 @@ def leader_distances(q, counted, root):
     return np.sqrt(x * x + y * y)
 
 
-def realizable_met(q, counted, root, radius):
-    """Whether every counted robot is within its stop radius of its leader (``<=``)."""
-    return bool(np.all(leader_distances(q, counted, root) <= radius))
+def contact_groups(root, counted):
+    """Each robot's group for the contact graph: a counted robot's leader, a leader with
+    counted members itself, ``-1`` for every other robot."""
+    group = np.full(root.shape[0], -1, dtype=np.int64)
+    group[counted] = root[counted]
+    lead = np.unique(root[counted])
+    group[lead] = lead
+    return group
+
+
+def contact_connected(q, counted, root, contact, group):
+    """Whether every counted robot is connected to its leader in the contact graph.
+
+    Two robots of the same group (``group >= 0``) are in contact when strictly closer
+    than ``contact``; components by repeated smallest-label propagation (numpy only).
+    """
+    n = q.shape[0]
+    if not counted.size:
+        return True
+    x = q[:, 0]
+    y = q[:, 1]
+    dx = x[:, None] - x[None, :]
+    dy = y[:, None] - y[None, :]
+    c2 = float(contact) * float(contact)
+    linked = (dx * dx + dy * dy < c2) & (group[:, None] == group[None, :]) & (group >= 0)[:, None]
+    linked |= np.eye(n, dtype=bool)
+    label = np.arange(n)
+    while True:
+        nxt = np.where(linked, label[None, :], n).min(axis=1)
+        if np.array_equal(nxt, label):
+            break
+        label = nxt
+    return bool(np.all(label[counted] == label[root[counted]]))
+
+
+def realizable_met(q, counted, root, bound, stop, contact, group):
+    """The realizable meeting condition on ``q(k)``.
+
+    Every counted robot within ``bound`` of its leader (``<=``; ``bound`` is ``R(n)``
+    for ``stop = "disk"``, ``2 R(n)`` for ``stop = "cluster"``) and, for the cluster
+    stop, connected to its leader in its group's contact graph (pairs closer than
+    ``contact``, :func:`contact_connected`).
+    """
+    d = leader_distances(q, counted, root)
+    if not bool(np.all(d <= bound)):
+        return False
+    dmax = d.max() if d.size else 0.0
+    if stop != "cluster" or dmax < contact:
+        return True  # (every robot touching its leader is connected to it)
+    return contact_connected(q, counted, root, contact, group)
 
 
 def pair_distance_min(xy):
