@@ -500,7 +500,8 @@ def test_twenty_robots_three_groups(tmp_path, stop):
     assert result.min_collision_center_distance > 0.135
 
 
-@pytest.mark.parametrize("preset", ["robotarium_s2_m2", "robotarium_s1_n10"])
+@pytest.mark.parametrize("preset", ["robotarium_s2_m2", "robotarium_s2_m3", "robotarium_s1_n10",
+                                    "robotarium_s1_n20"])
 def test_the_robotarium_presets_export_and_pass_the_standin(tmp_path, monkeypatch, preset):
     """Issue 9's acceptance check: ``rendezvous export robotarium robotarium_s2_m2 --out
     x.py`` writes a script that passes the CI stand-in test, and the script's run is the
@@ -511,7 +512,7 @@ def test_the_robotarium_presets_export_and_pass_the_standin(tmp_path, monkeypatc
     res = CliRunner().invoke(app, ["export", "robotarium", preset, "--out", "x.py",
                                    "--no-progress"])
     assert res.exit_code == 0, res.output
-    assert ("20 robots" if preset.startswith("robotarium_s2") else "10 robots") in res.output
+    assert ("10 robots" if preset.endswith("n10") else "20 robots") in res.output
     proc, report = run_script(tmp_path / "x.py", tmp_path)
     assert "Your script will run on the Robotarium!" in proc.stdout
     assert report["will_run"] and report["errors"] == {}
