@@ -308,3 +308,14 @@ def test_a_script_runs_against_the_stand_in_as_ci_does(tmp_path):
         assert np.array_equal(uni.pose.T, poses[k + 1])
     assert np.array_equal(np.load(tmp_path / "final.npy"), poses[-1])
     assert np.linalg.norm(poses[-1, :2] - poses[0, :2], axis=0).min() > 0.5  # they moved
+
+
+def test_the_report_lists_every_call_in_order(tmp_path, monkeypatch):
+    monkeypatch.setenv("RPS_STANDIN_REPORT", str(tmp_path / "report.json"))
+    r = make(2)
+    r.get_poses()
+    r.set_velocities(np.arange(2), np.zeros((2, 2)))
+    r.step()
+    r.debug()
+    report = json.loads((tmp_path / "report.json").read_text())
+    assert report["calls"] == ["Robotarium", "get_poses", "set_velocities", "step", "debug"]
