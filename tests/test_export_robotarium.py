@@ -177,10 +177,13 @@ def test_the_cluster_stop_is_the_engine_meeting_rule():
         assert np.array_equal(group, g)
         for stop in ("cluster", "disk"):
             rule = MeetingRule("realizable", reach=0.25, spacing=0.25, stop=stop, contact=0.25)
-            bound = 2.0 * radius if stop == "cluster" else radius
-            assert np.array_equal(bound, rule.bounds(root[counted], n))
+            # the script: no distance bound under the cluster stop; the engine's chain
+            # bound n * contact only pre-filters (the same decision)
+            bound = np.full(radius.shape, np.inf) if stop == "cluster" else radius
+            if stop == "disk":
+                assert np.array_equal(bound, rule.bounds(root[counted], n))
             d = runtime.leader_distances(q, counted, root)
-            want = bool(np.all(d <= bound)) and (
+            want = bool(np.all(d <= rule.bounds(root[counted], n))) and (
                 stop == "disk" or cluster_met(q, counted, root[counted], 0.25, g))
             got = runtime.realizable_met(q, counted, root, bound, stop, 0.25, group)
             assert got == want

@@ -10,7 +10,9 @@ from rendezvous.controllers.base import Observation, Problem
 from rendezvous.errors import ScenarioError
 from rendezvous.scenarios.config import parse_scenario
 from rendezvous.sensing import Sensor
-from rendezvous.sim.meeting import MeetingRule, realizable_radius, ring_count
+from rendezvous.sim.meeting import (
+    MeetingRule, cluster_met, contact_labels, realizable_radius, ring_count,
+)
 
 from conftest import tiny_scenario
 
@@ -61,6 +63,9 @@ def test_defaults_resolved_against_the_safety_radius():
     ({"meeting": {"reach": 0.3}}, "'reach' is only read with rule 'realizable'"),
     ({"meeting": {"rule": "realizable", "spacing": 0}}, "meeting.spacing"),
     ({"meeting": {"rule": "nearby"}}, "meeting.rule"),
+    ({"meeting": {"stop": "disk"}}, "'stop' is only read with rule 'realizable'"),
+    ({"meeting": {"rule": "realizable", "stop": "ring"}}, "meeting.stop"),
+    ({"meeting": {"rule": "realizable", "contact": 0}}, "meeting.contact"),
     ({"safety": {"barrier": True, "gain": -1}}, "safety.gain"),
     ({"dynamics": {"headings": [0, 0, 0, 0]}}, "only read with model 'unicycle'"),
     ({"dynamics": {"model": "unicycle", "headings": [0]}}, "1 entries but there are 4"),
@@ -106,12 +111,36 @@ def test_handover_within_reach_strict():
 LINE = [[0, 0], [0.5, 0], [1.0, 0], [1.5, 0]]
 
 
-def _brute_realizable(r, k, spacing=D):
+def _brute_disk(r, k, spacing=D):
     q = r.trajectory[k]
     counted = np.flatnonzero(r.counted)
     root = r.root_at(k)[counted]
     n = np.bincount(root, minlength=r.n_robots)[root]
     return bool(np.all(np.linalg.norm(q[counted] - q[root], axis=1) <= spacing * ring_count(n)))
+
+
+def _brute_touching(q, members, leader, contact):
+    """Breadth-first search from the leader over members strictly closer than contact."""
+    reached, todo = {leader}, [leader]
+    while todo:
+        i = todo.pop()
+        for j in members:
+            if j not in reached and np.hypot(*(q[i] - q[j])) < contact:
+                reached.add(j)
+                todo.append(j)
+    return set(members) <= reached
+
+
+def _brute_cluster(r, k, contact=0.23):
+    q = r.trajectory[k]
+    counted = np.flatnonzero(r.counted)
+    root = r.root_at(k)
+    return all(_brute_touching(q, [int(i) for i in counted if root[i] == lead] + [int(lead)],
+                               int(lead), contact)
+               for lead in np.unique(root[counted]))
+
+
+_brute_realizable = _brute_cluster  # the default stop
 
 
 def test_both_meeting_steps_logged_and_the_rule_stops():
@@ -121,7 +150,7 @@ def test_both_meeting_steps_logged_and_the_rule_stops():
     assert dp["meeting_rule"] == "paper" and dr["meeting_rule"] == "realizable"
     assert dp["k_stop"] == dp["k_meet_paper"]
     assert dr["k_stop"] == dr["k_meet_realizable"]
-    # the realizable condition (radius 0.25 > eps) holds first
+    # the realizable condition (contact 0.23 > eps) holds first
     assert dp["k_meet_realizable"] < dp["k_meet_paper"]
     # and it is the condition recomputed from the trajectory: first at k_meet_realizable
     k = dp["k_meet_realizable"]
@@ -138,3 +167,98 @@ def test_realizable_rule_waits_for_pending_events():
     data["events"] = [{"t": free.k_stop + 50, "kind": "link_failure", "link": [0, 1]}]
     late = rv.run(data)
     assert late.k_stop >= free.k_stop + 51  # R17: not before the last event has acted
+
+
+def test_the_disk_stop_stays_available():
+    real = rv.run(tiny_scenario(**{"meeting.rule": "realizable", "meeting.stop": "disk"}))
+    k = real.k_stop
+    assert real.converged and k == real.k_meet_realizable
+    assert _brute_disk(real, k) and not _brute_disk(real, k - 1)
+    assert real.config["meeting"]["stop"] == "disk"
+
+
+# --------------------------------------------------------- the cluster stop, exact --
+def _met(q, root, leaders, contact=0.23, stop="cluster"):
+    """The realizable condition as the engine evaluates it (bounds, then contacts)."""
+    q = np.asarray(q, dtype=float)
+    root = np.asarray(root)
+    lead = np.zeros(len(root), dtype=bool)
+    lead[leaders] = True
+    counted = np.flatnonzero(~lead & (root >= 0))
+    rule = MeetingRule("realizable", reach=0.25, spacing=D, stop=stop, contact=contact)
+    d = np.linalg.norm(q[counted] - q[root[counted]], axis=1)
+    if not np.all(d <= rule.bounds(root[counted], len(root))):
+        return False
+    group = np.full(len(root), -1)
+    group[counted] = root[counted]
+    group[leaders] = leaders
+    return stop == "disk" or cluster_met(q, counted, root[counted], contact, group)
+
+
+def test_a_chain_touching_its_leader_has_met_and_a_gap_breaks_it():
+    chain = [[0.22 * i, 0.0] for i in range(5)]  # leader 0, links of 0.22 m
+    assert _met(chain, [0] * 5, [0])
+    # 0.88 m from the leader: the disk stop (R(4) = 0.25) has not met
+    assert not _met(chain, [0] * 5, [0], stop="disk")
+    # a link at 0.23 m: strictly closer than contact is needed
+    gap = [[0.0, 0.0], [0.22, 0.0], [0.45, 0.0]]
+    assert not _met(gap, [0] * 3, [0])
+    assert _met(gap, [0] * 3, [0], contact=np.nextafter(0.23, 1))
+
+
+def test_a_jammed_pack_with_its_leader_in_a_corner_has_met():
+    # a hexagonal pack at spacing 0.215 (the barrier's jam) with the leader in its corner
+    # (0, 0): robots up to 0.57 m away, beyond R(9) = 0.5, each touching a neighbour
+    pts = [[0.215 * i + 0.1075 * (j % 2), 0.186 * j] for j in range(4) for i in range(3)]
+    q = np.array(pts[:10])
+    d = np.linalg.norm(q - q[0], axis=1)
+    assert d.max() > 0.5
+    assert _met(q, [0] * 10, [0])
+    assert not _met(q, [0] * 10, [0], stop="disk")
+
+
+def test_a_far_robot_or_one_touching_only_another_group_has_not_met():
+    pack = [[0.0, 0.0], [0.21, 0.0], [0.0, 0.21]]
+    far = pack + [[0.8, 0.8]]
+    assert _met(pack, [0, 0, 0], [0])
+    assert not _met(far, [0, 0, 0, 0], [0])
+    # robot 3 (group of 0) touches only robot 4 of group 5, whose pack touches robot 1:
+    # another group's robots are no contact path
+    q = [[0.0, 0.0], [0.21, 0.0], [0.63, 0.0], [0.84, 0.0], [0.42, 0.0], [0.42, 0.21]]
+    root = [0, 0, 5, 0, 5, 5]
+    assert not _met(q, root, [0, 5])
+    root = [0, 0, 0, 0, 0, 5]  # the same robots in one group: a chain
+    assert _met(q, root, [0, 5]) is True
+
+
+def test_contact_labels_dense_and_tree_agree():
+    from rendezvous.sim import meeting
+
+    rng = np.random.default_rng(1)
+    q = rng.uniform(0, 3, (300, 2))
+    group = rng.integers(-1, 3, 300)
+    tree = contact_labels(q, 0.23, group)
+    old = meeting.DENSE_CONTACT_MAX
+    try:
+        meeting.DENSE_CONTACT_MAX = 1000
+        dense = contact_labels(q, 0.23, group)
+    finally:
+        meeting.DENSE_CONTACT_MAX = old
+    # the same partition
+    pairs = np.unique(np.stack([tree, dense], 1), axis=0)
+    assert len(pairs) == len(np.unique(tree)) == len(np.unique(dense))
+    assert len(np.unique(tree)) < 300  # some contacts
+
+
+def test_contact_key_defaults_and_validation():
+    s = _scenario(meeting={"rule": "realizable"})
+    assert s.meeting.contact_distance(s.safety) == pytest.approx(0.23)
+    s = _scenario(meeting={"rule": "realizable"}, safety={"barrier": True, "safety_radius": 0.3})
+    assert s.meeting.contact_distance(s.safety) == pytest.approx(0.33)
+    s = _scenario(meeting={"rule": "realizable", "contact": 0.3, "stop": "disk"})
+    assert s.meeting.contact_distance(s.safety) == 0.3 and s.meeting.stop == "disk"
+    # resolved configs: the paper's rule as before; the realizable one names its stop
+    assert "stop" not in _scenario().resolved()["meeting"]
+    assert _scenario(meeting={"rule": "realizable"}).resolved()["meeting"]["stop"] == "cluster"
+    rule = rv.api.setup(_scenario(meeting={"rule": "realizable"})).meeting_rule()
+    assert (rule.stop, rule.contact) == ("cluster", pytest.approx(0.23))

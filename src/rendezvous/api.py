@@ -107,7 +107,8 @@ class Setup:
         m = self.scenario.meeting
         reach, spacing = m.parameters(self.scenario.safety)
         return MeetingRule(rule=m.rule, reach=reach if m.rule == "realizable" else None,
-                           spacing=spacing)
+                           spacing=spacing, stop=m.stop or "cluster",
+                           contact=m.contact_distance(self.scenario.safety))
 
     def barrier(self):
         """The scenario's barrier certificate (:class:`rendezvous.safety.BarrierCertificate`)

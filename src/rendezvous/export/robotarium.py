@@ -331,7 +331,7 @@ def _plan(scenario, seed, progress=None) -> _Plan:
         "EPS": float(sc.merge_radius),
         "REACH": float(rule.reach),
         "SPACING": float(rule.spacing),
-        "CONTACT": float(getattr(rule, "contact", rule.reach)),
+        "CONTACT": float(rule.contact),
         "SAFETY_RADIUS": float(sc.safety.safety_radius),
         "BARRIER_GAIN": float(sc.safety.gain),
         "PROJECTION_DISTANCE": float(dp["projection_distance"]),
@@ -455,7 +455,8 @@ def main():
                               sim_in_real_time=True)
     ids = np.arange(N)
     counted, radius = stop_radii(ROOT, LEADERS, SPACING)
-    bound = 2.0 * radius if STOP == "cluster" else radius  # allowed distance to the leader
+    # the disk stop: within R(n) of the leader; the cluster stop: no distance bound
+    bound = np.full(radius.shape, np.inf) if STOP == "cluster" else radius
     group = contact_groups(ROOT, counted)
     parent = PARENT.copy()
 
@@ -547,7 +548,7 @@ def _parameter_block(plan: _Plan) -> str:
         ("EPS", p["EPS"], "the paper's meeting radius eps (m): k_meet_paper only"),
         ("REACH", p["REACH"], "realizable rule: hand over to the grandparent within (m)"),
         ("SPACING", p["SPACING"], "realizable rule: ring spacing d of R(n) = d K(n) (m)"),
-        ("STOP", repr(plan.stop), "realizable stop: 'cluster' (contact, within 2 R(n)) or 'disk' (R(n))"),
+        ("STOP", repr(plan.stop), "realizable stop: 'cluster' (contact graph) or 'disk' (R(n))"),
         ("CONTACT", p["CONTACT"], "cluster stop: robots closer than this touch (m)"),
         ("SAFETY_RADIUS", p["SAFETY_RADIUS"], "barrier: least distance of look-ahead points (m)"),
         ("BARRIER_GAIN", p["BARRIER_GAIN"], "barrier gain"),

@@ -184,9 +184,9 @@ def realizable_met(q, counted, root, bound, stop, contact, group):
     """The realizable meeting condition on ``q(k)``.
 
     Every counted robot within ``bound`` of its leader (``<=``; ``bound`` is ``R(n)``
-    for ``stop = "disk"``, ``2 R(n)`` for ``stop = "cluster"``) and, for the cluster
-    stop, connected to its leader in its group's contact graph (pairs closer than
-    ``contact``, :func:`contact_connected`).
+    for ``stop = "disk"``, no bound (``inf``) for ``stop = "cluster"``) and, for the
+    cluster stop, connected to its leader in its group's contact graph (pairs closer
+    than ``contact``, :func:`contact_connected`).
     """
     d = leader_distances(q, counted, root)
     if not bool(np.all(d <= bound)):

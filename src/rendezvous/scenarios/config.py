@@ -516,8 +516,11 @@ class MeetingConfig(_Strict):
     ``rule``: ``paper`` (default: Algorithm 2 hands over within ``eps``, R9, and the run
     stops by Eq. 15, R4) or ``realizable`` (for robots that must keep a safety distance
     ``r_s``: hand-over within ``reach``, default ``r_s + 0.05`` m; stop when every counted
-    robot is within ``spacing * K(n)`` of its leader, ``K(n)`` the least ``K >= 1`` with
-    ``3 K (K + 1) >= n`` for ``n`` counted members; ``spacing`` default ``1.25 r_s``).
+    robot is connected to its leader in its group's contact graph, pairs closer than
+    ``contact``, default ``r_s + 0.03`` m (``stop: cluster``, the default), or within
+    ``spacing * K(n)`` of its leader (``stop: disk``); ``K(n)`` the least
+    ``K >= 1`` with ``3 K (K + 1) >= n`` for ``n`` counted members; ``spacing`` default
+    ``1.25 r_s``).
     ``r_s`` is ``safety.safety_radius`` with a barrier, else 0.2 m.  docs/semantics.md
     ("The realizable meeting rule").
     """
@@ -525,14 +528,35 @@ class MeetingConfig(_Strict):
     rule: Literal["paper", "realizable"] = "paper"
     reach: float | None = Field(None, gt=0.0, description="hand-over distance in m")
     spacing: float | None = Field(None, gt=0.0, description="ring spacing d in m")
+    stop: Literal["cluster", "disk"] | None = Field(
+        None, description="realizable stop: cluster (default) or disk")
+    contact: float | None = Field(None, gt=0.0, description="contact distance in m")
 
     @model_validator(mode="after")
     def _realizable_only(self):
         if self.rule != "realizable":
-            for key in ("reach", "spacing"):
+            for key in ("reach", "spacing", "stop", "contact"):
                 if getattr(self, key) is not None:
                     raise ValueError(f"'{key}' is only read with rule 'realizable'")
         return self
+
+    @model_serializer(mode="wrap")
+    def _dump_stop(self, handler):
+        # the paper's rule has no stop or contact key (resolved configs as before them);
+        # the realizable rule names the stop it uses
+        d = handler(self)
+        if self.rule != "realizable":
+            d.pop("stop", None)
+            d.pop("contact", None)
+        elif d.get("stop") is None:
+            d["stop"] = "cluster"
+        return d
+
+    def contact_distance(self, safety: SafetyConfig) -> float:
+        """The cluster stop's contact distance, default ``r_s + 0.03`` m (the barrier's
+        standoff, :mod:`rendezvous.sim.meeting`)."""
+        r_s = safety.safety_radius if safety.barrier else DEFAULT_SAFETY_RADIUS
+        return float(r_s + 0.03 if self.contact is None else self.contact)
 
     def parameters(self, safety: SafetyConfig) -> tuple[float, float]:
         """``(reach, spacing)`` with the defaults resolved against ``safety``."""

@@ -48,7 +48,7 @@ from ..sensing import Frames, SensingModel, make_sensor
 from .events import EventSchedule, Herding, wander_velocity
 from .faults import EngineEventState
 from .log import RunLog
-from .meeting import MeetingRule
+from .meeting import MeetingRule, cluster_met
 
 __all__ = ["Simulation", "StepInfo", "LIVE_CONNECTIVITY_LIMIT"]
 
@@ -393,8 +393,16 @@ class Simulation:
         self._counted_root = self.root[self._counted_idx]
         self._any_inactive = not self.active.all()
         self._counted_f = self._counted.astype(float)
-        # the realizable stop radius of each counted robot's group (sizes by counting)
-        self._radii = self.meeting.radii(self._counted_root, self.q0.shape[0])
+        # the realizable stop's bound on each counted robot's distance to its leader:
+        # R(n) (disk) or 2 R(n) (cluster), groups sized by counting
+        self._radii = self.meeting.bounds(self._counted_root, self.q0.shape[0])
+        # the cluster stop's contact graph joins the counted robots of a group and its
+        # leader (group = the leader's id; -1 outside every group)
+        group = np.full(self.q0.shape[0], -1, dtype=np.intp)
+        group[self._counted_idx] = self._counted_root
+        lead = np.unique(self._counted_root)
+        group[lead] = lead
+        self._group = group
         self._rmin = float(self._radii.min()) if self._radii.size else 0.0
         self._set_meet_bound()
 
@@ -490,13 +498,25 @@ class Simulation:
         the first step each held; stop by the run's rule."""
         if self._k_meet_paper is None and dmax <= self.merge_radius:
             self._k_meet_paper = k
-        if self._k_meet_real is None and (dmax <= self._rmin
-                                          or bool((self._dl <= self._radii).all())):
+        if self._k_meet_real is None and self._realizable_met(dmax):
             self._k_meet_real = k
         self._set_meet_bound()
         if (self._k_meet_real if self.meeting.realizable else self._k_meet_paper) == k:
             self.terminated = True
             self.k_stop = k
+
+    def _realizable_met(self, dmax: float) -> bool:
+        """The realizable condition on ``q(k)`` (:mod:`rendezvous.sim.meeting`): every
+        counted robot within its bound of its leader and, for the cluster stop, connected
+        to it in the contact graph of its group (not computed when every counted robot
+        already touches its leader)."""
+        if not (dmax <= self._rmin or bool((self._dl <= self._radii).all())):
+            return False
+        m = self.meeting
+        if not m.cluster or dmax < m.contact:
+            return True
+        return cluster_met(self.q, self._counted_idx, self._counted_root, m.contact,
+                           self._group)
 
     # ---------------------------------------------------------------------- events --
     def _may_stop(self, k: int) -> bool:

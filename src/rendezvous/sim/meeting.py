@@ -12,12 +12,28 @@ sizes both distances for robots that keep a spacing:
 * hand-over (R9 with ``reach`` for ``eps``): a robot that is not blocked, whose parent is
   not a root, hands over ``p(u) <- p(p(u))`` when ``||q_u - q_p(u)|| < reach``
   (default ``r_s + 0.05`` m: a robot held off by the barrier at ``r_s`` still reaches);
-* stop: a group with ``n`` counted members (besides its leader) has met when each of them
-  is within ``R(n) = d K(n)`` of the leader, ``K(n) = min {K >= 1 : 3 K (K + 1) >= n}``:
-  the hexagonal rings around the leader at spacing ``d`` (default ``1.25 r_s``) hold 6,
-  12, 18, ... robots, so ``K(n)`` rings hold ``n``.  The run stops (terminated) at the
-  first step ``k >= 1`` at which every group has met, with R4/R17's other conditions
-  (no pending event, herding leaders at their goals).
+* stop (``stop: cluster``, the default): a group has met when each of its counted
+  members is connected to the leader in the group's *contact graph*: two members are in
+  contact when strictly closer than ``contact`` (default ``r_s + 0.03`` m).  The contact
+  distance is the barrier's standoff: its pair constraint
+  ``-2 d^T (u_i - u_j) <= gain h^3``, ``h = |d|^2 - r_s^2``, lets a pair close at most
+  at ``gain h^3 / (2 |d|)``, for ``r_s = 0.2``, ``gain = 100`` 0.47 mm/s at 0.23 m
+  (0.5 % of ``S_m = 0.1``; 2.3 mm/s at 0.25 m): a robot pressed into the pack that
+  closely gets no closer in the experiment's time (measured: nearest neighbours at
+  0.213-0.215 m after 5000 steps, 0.23 m after about 1000), so a pack connected at that
+  distance is as gathered as the barrier lets it be, wherever the leader sits in it (at
+  a wall or in a corner the pack is a half or a quarter disk, up to ``2.7 R(n)`` from
+  the leader);
+* stop (``stop: disk``): each counted member within ``R(n)`` of its leader.  Behind
+  barriers that needs a near-perfect hexagonal packing around the leader and is often
+  never reached (jams, and the baselines leave the leader at the edge of the pack).
+
+``R(n) = d K(n)``, ``K(n) = min {K >= 1 : 3 K (K + 1) >= n}`` for ``n`` counted
+members: the hexagonal rings around the leader at spacing ``d`` (default ``1.25 r_s``)
+hold 6, 12, 18, ... robots, so ``K(n)`` rings hold ``n``.  The run stops (terminated) at the first step ``k >= 1`` at which every group has met,
+with R4/R17's other conditions (no pending event, herding leaders at their goals).
+A robot can know the cluster condition: it senses whom it touches (within ``contact``)
+and a contact component learns its members by flooding ids along contact links.
 
 Whatever rule stops the run, the engine records the first step each condition held
 (``k_meet_paper``, ``k_meet_realizable``).  Both conditions depend only on positions and
@@ -35,9 +51,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["ring_count", "realizable_radius", "MeetingRule", "MEETING_RULES"]
+__all__ = ["ring_count", "realizable_radius", "contact_labels", "cluster_met", "MeetingRule",
+           "MEETING_RULES", "STOPS"]
 
 MEETING_RULES = ("paper", "realizable")
+STOPS = ("cluster", "disk")
+#: above this many robots the contact graph is built from a k-d tree, below it densely
+DENSE_CONTACT_MAX = 200
 
 
 def ring_count(n) -> np.ndarray:
@@ -67,6 +87,87 @@ def realizable_radius(n, spacing: float) -> np.ndarray:
     return float(spacing) * ring_count(n)
 
 
+def contact_labels(q: np.ndarray, contact: float, group: np.ndarray) -> np.ndarray:
+    """Connected components of the contact graph of the groups.
+
+    Robots ``i != j`` are in contact when ``group[i] == group[j] >= 0`` and
+    ``||q_i - q_j|| < contact`` (strict, as R9's hand-over); a robot with ``group < 0``
+    is alone in its component.
+
+    Parameters
+    ----------
+    q : ndarray, shape (N, 2)
+        Positions (the controlled points).
+    contact : float
+        Contact distance (m).
+    group : ndarray of int, shape (N,)
+        Each robot's group (its leader's id), ``-1`` for a robot outside every group.
+
+    Returns
+    -------
+    ndarray of int, shape (N,)
+        A component label per robot (equal labels: connected).
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    n = q.shape[0]
+    c2 = float(contact) * float(contact)
+    if n <= DENSE_CONTACT_MAX:
+        x = q[:, 0]
+        y = q[:, 1]
+        dx = x[:, None] - x[None, :]
+        dy = y[:, None] - y[None, :]
+        i, j = np.nonzero(np.triu(dx * dx + dy * dy < c2, 1))
+    else:
+        from scipy.spatial import cKDTree
+
+        pairs = cKDTree(q).query_pairs(float(contact), output_type="ndarray")
+        i, j = pairs[:, 0], pairs[:, 1]
+        e = q.take(i, axis=0) - q.take(j, axis=0)
+        keep = e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1] < c2
+        i, j = i[keep], j[keep]
+    gi = group.take(i)
+    keep = (gi >= 0) & (gi == group.take(j))
+    i, j = i[keep], j[keep]
+    graph = coo_matrix((np.ones(i.size, dtype=np.int8), (i, j)), shape=(n, n))
+    return connected_components(graph, directed=False)[1]
+
+
+def cluster_met(q: np.ndarray, counted: np.ndarray, counted_root: np.ndarray,
+                contact: float, group: np.ndarray) -> bool:
+    """Whether every counted robot is connected to its leader in the contact graph
+    (:func:`contact_labels`): the cluster stop's contact condition.
+
+    Parameters
+    ----------
+    q : ndarray, shape (N, 2)
+    counted : ndarray of int, shape (C,)
+        The counted robots.
+    counted_root : ndarray of int, shape (C,)
+        Their leaders.
+    contact : float
+        Contact distance (m, strict ``<``).
+    group : ndarray of int, shape (N,)
+        As in :func:`contact_labels` (a leader's group is itself).
+
+    Examples
+    --------
+    A chain of robots 0.2 m apart touches its leader (robot 0); a gap of 0.3 m breaks it:
+
+    >>> q = np.array([[0.0, 0.0], [0.2, 0.0], [0.4, 0.0], [0.7, 0.0]])
+    >>> g = np.zeros(4, dtype=int)
+    >>> cluster_met(q, np.array([1, 2]), np.array([0, 0]), 0.25, g)
+    True
+    >>> cluster_met(q, np.array([1, 2, 3]), np.array([0, 0, 0]), 0.25, g)
+    False
+    """
+    if not counted.size:
+        return True
+    lab = contact_labels(q, contact, group)
+    return bool((lab.take(counted) == lab.take(counted_root)).all())
+
+
 @dataclass(frozen=True)
 class MeetingRule:
     """The meeting rule of a run.
@@ -80,11 +181,18 @@ class MeetingRule:
     spacing : float
         Ring spacing ``d`` of the realizable stop radius (m); used under both rules for
         ``k_meet_realizable``.
+    stop : {"cluster", "disk"}
+        The realizable stop: the contact cluster (default) or the disk ``R(n)``; under
+        both rules for ``k_meet_realizable``.
+    contact : float
+        Contact distance of the cluster stop (m, strict ``<``).
     """
 
     rule: str = "paper"
     reach: float | None = None
     spacing: float = 0.25
+    stop: str = "cluster"
+    contact: float = 0.23
 
     def __post_init__(self):
         if self.rule not in MEETING_RULES:
@@ -93,6 +201,15 @@ class MeetingRule:
             raise ValueError("the realizable meeting rule needs a positive reach")
         if not self.spacing > 0:
             raise ValueError(f"meeting spacing must be positive, got {self.spacing}")
+        if self.stop not in STOPS:
+            raise ValueError(f"unknown meeting stop {self.stop!r}: use cluster or disk")
+        if not self.contact > 0:
+            raise ValueError(f"meeting contact distance must be positive, got {self.contact}")
+
+    @property
+    def cluster(self) -> bool:
+        """Whether the realizable condition is the contact-cluster stop."""
+        return self.stop == "cluster"
 
     @property
     def realizable(self) -> bool:
@@ -108,5 +225,15 @@ class MeetingRule:
         sizes = np.bincount(counted_root, minlength=n_robots)
         return realizable_radius(sizes.take(counted_root), self.spacing).astype(float)
 
+    def bounds(self, counted_root: np.ndarray, n_robots: int) -> np.ndarray:
+        """Per counted robot, a distance to its leader beyond which its group has not
+        met: ``R(n)`` (disk, the rule itself) or ``n contact`` (cluster: the longest
+        contact chain of ``n + 1`` robots, a necessary condition only)."""
+        if not self.cluster:
+            return self.radii(counted_root, n_robots)
+        sizes = np.bincount(counted_root, minlength=n_robots)
+        return self.contact * sizes.take(counted_root).astype(float)
+
     def to_dict(self) -> dict:
-        return {"rule": self.rule, "reach": self.reach, "spacing": self.spacing}
+        return {"rule": self.rule, "reach": self.reach, "spacing": self.spacing,
+                "stop": self.stop, "contact": self.contact}
