@@ -79,6 +79,16 @@ def _headless() -> bool:
             and not os.environ.get("WAYLAND_DISPLAY"))
 
 
+def _backend_asked(matplotlib) -> str | None:
+    """The backend named by the user (rcParams, ``MPLBACKEND``, ``matplotlib.use``), or
+    ``None`` when matplotlib is to choose, read without resolving it."""
+    get = getattr(matplotlib.rcParams, "_get_backend_or_none", None)
+    if get is not None:
+        return get()
+    name = dict.__getitem__(matplotlib.rcParams, "backend")  # pragma: no cover - old mpl
+    return None if name is getattr(matplotlib.rcsetup, "_auto_backend_sentinel", None) else name
+
+
 def _plt():
     """``matplotlib.pyplot`` in the user's backend; Agg only when the backend asked for is
     interactive and no display exists (it could not start)."""
@@ -86,7 +96,7 @@ def _plt():
 
     if "matplotlib.pyplot" not in sys.modules:
         # None: matplotlib chooses on its own, and picks Agg without a display
-        asked = matplotlib.rcParams._get_backend_or_none()
+        asked = _backend_asked(matplotlib)
         if asked is not None and asked.lower() in _interactive_backends() and _headless():
             matplotlib.use("Agg")
     import matplotlib.pyplot as plt
