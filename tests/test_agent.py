@@ -190,3 +190,30 @@ def test_heartbeats_without_faults_change_nothing():
     r1, st = run_agents("scenario1_n10", 0, heartbeat_timeout=1)
     assert st["rebuilds"] == []
     np.testing.assert_array_equal(r0.trajectory, r1.trajectory)
+
+
+def _cli(*args):
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-m", "rendezvous", *args], capture_output=True,
+                          text=True, timeout=300)
+
+
+@pytest.mark.parametrize("args,text", [
+    (["ros2", "scenario1_n10", "--realtime", "30"], "--realtime is not implemented"),
+    (["ros2", "scenario1_n10", "--lockstep", "--realtime", "30"], "either --lockstep"),
+    (["ros2", "scenario1_n10", "--kill", "3"], "ROBOT@STEP"),
+    (["ros2", "scenario1_n10", "--heartbeat-timeout", "0"], "at least 1 step"),
+])
+def test_ros2_command_refusals_are_one_line(args, text):
+    p = _cli(*args)
+    assert p.returncode == 2
+    assert p.stderr.startswith("error:") and text in p.stderr and "Traceback" not in p.stderr
+
+
+def test_ros2_refuses_scenario_with_events_before_starting_anything():
+    p = _cli("ros2", "scenario3", "--lockstep")
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    # with the extra installed it names the events; without it, the missing extra
+    assert "events" in p.stderr or "pip install" in p.stderr

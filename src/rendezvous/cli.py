@@ -546,6 +546,83 @@ def export_robotarium(
         out.print(info.summary(), highlight=False, soft_wrap=True)
 
 
+def _parse_kill(values) -> dict:
+    kill = {}
+    for v in values or []:
+        robot, sep, step = v.partition("@")
+        if not sep or not robot.strip().isdigit() or not step.strip().isdigit() or int(step) < 1:
+            raise RendezvousError(f"--kill {v!r}: give ROBOT@STEP, e.g. 3@100 (step >= 1)")
+        kill[int(robot)] = int(step)
+    return kill
+
+
+@app.command("ros2")
+def ros2(
+    scenario: str = typer.Argument(..., help="Scenario YAML file or preset name (Algorithm 2, no events)."),
+    seed: Optional[int] = typer.Option(None, "--seed", "-s", help="Override the scenario's seed."),
+    lockstep: bool = typer.Option(False, "--lockstep", help="The world advances step k once it has every command of step k (the default)."),
+    realtime: Optional[float] = typer.Option(None, "--realtime", help="Run the world on the wall clock at HZ (not implemented yet)."),
+    out_dir: Optional[Path] = typer.Option(None, "--out", "-o", help="Write the run's folder (as `rendezvous run --out`) and ros2.json."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout: `rendezvous run`'s keys plus 'ros2'."),
+    kill: Optional[list[str]] = typer.Option(None, "--kill", help="ROBOT@STEP: SIGKILL that robot's process at the start of STEP (a fault test); repeatable."),
+    heartbeat_timeout: int = typer.Option(3, "--heartbeat-timeout", help="Steps without a heartbeat before a robot is a communication fault."),
+    domain_id: Optional[int] = typer.Option(None, "--domain-id", help="ROS_DOMAIN_ID (default: the environment's, else 17)."),
+):
+    """Run a scenario with every robot its own OS process (an rclpy node) and a world node, over ROS 2."""
+    from .io import atomic_write_json, staged_output_dir
+
+    with user_errors():
+        if realtime is not None:
+            if lockstep:
+                raise RendezvousError("give either --lockstep or --realtime HZ, not both")
+            raise RendezvousError("--realtime is not implemented yet: use --lockstep")
+        if heartbeat_timeout < 1:
+            raise RendezvousError(f"--heartbeat-timeout must be at least 1 step, got {heartbeat_timeout}")
+        kills = _parse_kill(kill)
+        from .agent.ros2.world import run_ros2
+
+        staged = staged_output_dir(out_dir, "run") if out_dir is not None else contextlib.nullcontext()
+        with staged as tmp:
+            try:
+                result, stats = run_ros2(scenario, seed, kill=kills,
+                                         heartbeat_timeout=heartbeat_timeout, domain_id=domain_id)
+            except KeyboardInterrupt:  # every robot process is stopped by then
+                err.print("interrupted: every robot process stopped", highlight=False)
+                raise typer.Exit(130) from None
+            if tmp is not None:
+                result.save(tmp, figures=False)
+                atomic_write_json(Path(tmp) / "ros2.json", stats)
+        if as_json:
+            d = result.to_dict()
+            d["ros2"] = stats
+            sys.stdout.write(json.dumps(d) + "\n")
+        else:
+            out.print(_summary_table(result))
+            out.print(f"{result.steps} steps over ROS 2 (lockstep, {result.final_positions.shape[0]} robot "
+                      f"processes) in {stats['end_to_end_s']:.1f} s; "
+                      f"{stats['messages_per_robot_step']:.2f} records and "
+                      f"{stats['bytes_per_robot_step']:.0f} bytes per robot per step; "
+                      f"bundle latency p50 {stats['latency_ms']['p50']:.1f} ms", highlight=False)
+
+
+@app.command("ros2-robot")
+def ros2_robot(
+    robot_id: int = typer.Argument(..., help="This robot's id (0..N-1)."),
+    config: Path = typer.Option(..., "--config", "-c", help="The robot's JSON configuration (written by `rendezvous ros2`)."),
+):
+    """Run one robot's ROS 2 node alone (topics: README, 'Each robot its own process')."""
+    with user_errors():
+        try:
+            import rclpy  # noqa: F401
+        except ImportError:
+            raise RendezvousError(
+                "ROS 2 is not installed: pip install 'rendezvous[ros]'") from None
+        from .agent.ros2.common import load_config
+        from .agent.ros2.robot import run_robot_quietly
+
+        raise typer.Exit(run_robot_quietly(robot_id, load_config(config)))
+
+
 def main() -> None:  # console-script entry point
     app()
 
