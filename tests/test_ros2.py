@@ -3,8 +3,9 @@
 Each test runs ``rendezvous ros2`` in a private network namespace with only loopback
 (``unshare -n``, ``ip link set lo up``), discovery on this host
 (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) and a fixed ``ROS_DOMAIN_ID``.  They need the
-``ros`` extra and root (for ``unshare``); without them they are skipped (the extra is not
-part of ``test`` yet: see README, 'Each robot its own process (ROS 2)').
+``ros`` extra, root (for ``unshare``) and ``RENDEZVOUS_ROS2_TESTS=1``; without them they
+are skipped (the extra is not part of ``test`` yet: see README, 'Each robot its own
+process (ROS 2)').
 """
 
 import json
@@ -19,6 +20,9 @@ import numpy as np
 import pytest
 
 pytest.importorskip("rclpy")
+# minutes of 10-31 processes on a 2-core machine: opt in (CI would set it with the extra)
+if os.environ.get("RENDEZVOUS_ROS2_TESTS") != "1":
+    pytest.skip("the ROS 2 tests run with RENDEZVOUS_ROS2_TESTS=1", allow_module_level=True)
 if os.geteuid() != 0 or shutil.which("unshare") is None or shutil.which("ip") is None:
     pytest.skip("the ROS 2 tests need root, unshare and ip (a private network namespace)",
                 allow_module_level=True)
