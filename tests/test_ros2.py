@@ -3,9 +3,8 @@
 Each test runs ``rendezvous ros2`` in a private network namespace with only loopback
 (``unshare -n``, ``ip link set lo up``), discovery on this host
 (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) and a fixed ``ROS_DOMAIN_ID``.  They need the
-``ros`` extra, root (for ``unshare``) and ``RENDEZVOUS_ROS2_TESTS=1``; without them they
-are skipped (the extra is not part of ``test`` yet: see README, 'Each robot its own
-process (ROS 2)').
+``ros`` extra and root (for ``unshare``), and run when ``RENDEZVOUS_ROS2_TESTS=1`` (they
+are skipped without it; with it, a missing extra or root fails).
 """
 
 import json
@@ -19,13 +18,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("rclpy")
-# minutes of 10-31 processes on a 2-core machine: opt in (CI would set it with the extra)
+# minutes of 10-31 processes on a 2-core machine: opt in (.ci/run sets it); once asked
+# for, a missing extra, root or unshare is a failure, never a skip
 if os.environ.get("RENDEZVOUS_ROS2_TESTS") != "1":
     pytest.skip("the ROS 2 tests run with RENDEZVOUS_ROS2_TESTS=1", allow_module_level=True)
+try:
+    import rclpy  # noqa: F401
+except ImportError:
+    pytest.fail("RENDEZVOUS_ROS2_TESTS=1 but rclpy is missing: pip install '.[ros]'",
+                pytrace=False)
 if os.geteuid() != 0 or shutil.which("unshare") is None or shutil.which("ip") is None:
-    pytest.skip("the ROS 2 tests need root, unshare and ip (a private network namespace)",
-                allow_module_level=True)
+    pytest.fail("the ROS 2 tests need root, unshare and ip (a private network namespace)",
+                pytrace=False)
 
 from rendezvous.agent.runtime import run_agents  # noqa: E402
 from rendezvous.api import run  # noqa: E402
