@@ -4,14 +4,11 @@ Each preset is valid, its seeded deployments are valid for the testbed (inside t
 with the export's start margin, look-ahead points at least the safety radius apart,
 collision centres apart, connected at ``S_R``), its runs in the project's simulator with
 unicycles and barriers never collide or leave the arena and gather by the realizable
-meeting rule where they gather, and ``rendezvous export robotarium`` accepts it.
+meeting rule, and the export accepts it (``tests/test_export_robotarium.py`` exports
+each on the command line and runs the scripts against the stand-in).
 
-Not every deployment gathers: the barrier shares each avoidance between both robots, so
-the robots pressing on a leader push it, sometimes into a wall or a corner, where the
-realizable rule's disk of radius ``R(n)`` around the leader does not fit the group
-(docs/robotarium.md, "Deployments that do not gather").  The seeds below that gather
-were found by running seeds 0-10; the preset seeds that do not are marked ``xfail``
-(strict), so they report when the engine or the rule changes that.
+The gathering runs are seeds 1-3 of each preset; seed 0, the preset's own, is the run the
+export simulates (it refuses a collision or an arena exit) and must gather too.
 """
 
 from __future__ import annotations
@@ -21,10 +18,8 @@ from functools import lru_cache
 
 import numpy as np
 import pytest
-from typer.testing import CliRunner
 
 from rendezvous.api import setup
-from rendezvous.cli import app
 from rendezvous.export import robotarium as rx
 from rendezvous.graph import disk_graph, is_connected
 from rendezvous.scenarios import list_presets, load_scenario
@@ -33,11 +28,7 @@ from rendezvous.sim.meeting import realizable_radius
 PRESETS = ["robotarium_s1_n10", "robotarium_s1_n20", "robotarium_s2_m2", "robotarium_s2_m3"]
 SIZES = {"robotarium_s1_n10": (10, 1), "robotarium_s1_n20": (20, 1),
          "robotarium_s2_m2": (20, 2), "robotarium_s2_m3": (20, 3)}
-#: seeds whose runs gather (found by running seeds 0-10 of each preset)
-GATHERING = {"robotarium_s1_n10": [0, 1, 3], "robotarium_s1_n20": [1, 2, 3],
-             "robotarium_s2_m2": [0, 3, 4]}
-#: presets whose own seed (0) does not gather: a leader pushed against the walls
-NOT_GATHERING_AT_SEED_0 = {"robotarium_s1_n20", "robotarium_s2_m3"}
+GATHERING = [1, 2, 3]
 X0, X1, Y0, Y1 = rx.TESTBED["arena"]
 
 
@@ -109,7 +100,7 @@ def test_scenario2_presets_share_the_n20_deployment():
     assert np.array_equal(a, setup("robotarium_s2_m3", seed=3).positions)
 
 
-@pytest.mark.parametrize("name, seed", [(n, s) for n, seeds in GATHERING.items() for s in seeds])
+@pytest.mark.parametrize("name, seed", [(n, s) for n in PRESETS for s in GATHERING])
 def test_runs_gather_by_the_realizable_rule_without_collision_or_exit(name, seed):
     st, res = simulated(name, seed)
     s = st.scenario
@@ -124,22 +115,35 @@ def test_runs_gather_by_the_realizable_rule_without_collision_or_exit(name, seed
     assert (xy[..., 1] >= s.arena.y[0]).all() and (xy[..., 1] <= s.arena.y[1]).all()
     assert res.converged and res.k_stop <= s.k_max
     assert res.k_meet_realizable == res.k_stop
-    # the stop condition, checked here from the trajectory: every member within R(n) of
-    # its leader at k_stop (the groups do not change without events)
-    _reach, spacing = s.meeting.parameters(s.safety)
-    q = res.trajectory[res.k_stop]
+    # the stop condition, checked here from the trajectory: at k_stop and not one step
+    # earlier (the groups do not change without events)
+    assert met(st, res.trajectory[res.k_stop])
+    assert not met(st, res.trajectory[res.k_stop - 1])
+
+
+def met(st, q) -> bool:
+    """The realizable stop condition at positions ``q``, computed here: ``stop: cluster``,
+    every member linked to its leader by a chain of members strictly closer than
+    ``contact``; ``stop: disk``, every member within ``R(n)`` of its leader."""
+    from scipy.sparse.csgraph import connected_components
+
+    s = st.scenario
     root = st.forest.root
     for lead in st.forest.leaders:
-        members = np.flatnonzero((root == lead) & (np.arange(root.size) != lead))
-        gap = np.linalg.norm(q[members] - q[lead], axis=1)
-        assert gap.max() <= realizable_radius(members.size, spacing) + 1e-12
-    # ... and it did not hold one step earlier
-    q = res.trajectory[res.k_stop - 1]
-    held = all(
-        np.linalg.norm(q[mm] - q[lead], axis=1).max() <= realizable_radius(mm.size, spacing)
-        for lead in st.forest.leaders
-        for mm in [np.flatnonzero((root == lead) & (np.arange(root.size) != lead))])
-    assert not held
+        group = np.flatnonzero(root == lead)
+        members = group[group != lead]
+        if getattr(s.meeting, "stop", None) == "disk":
+            _reach, spacing = s.meeting.parameters(s.safety)
+            gap = np.linalg.norm(q[members] - q[lead], axis=1)
+            if gap.max() > realizable_radius(members.size, spacing):
+                return False
+            continue
+        d = np.linalg.norm(q[group][:, None] - q[group][None], axis=2)
+        touch = d < s.meeting.contact_distance(s.safety)
+        _n, label = connected_components(touch.astype(np.int8))
+        if (label != label[np.flatnonzero(group == lead)[0]]).any():
+            return False
+    return True
 
 
 @pytest.mark.parametrize("name", PRESETS)
@@ -153,22 +157,11 @@ def test_export_accepts_each_preset(name, tmp_path_factory):
     ast.parse(e.path.read_text())
 
 
-@pytest.mark.parametrize("name", [
-    pytest.param(n, marks=pytest.mark.xfail(
-        strict=True, reason="a leader is pushed against the walls (docs/robotarium.md)"))
-    if n in NOT_GATHERING_AT_SEED_0 else n for n in PRESETS])
+@pytest.mark.parametrize("name", PRESETS)
 def test_preset_seed_gathers(name, tmp_path_factory):
     e = exported(name, str(tmp_path_factory.getbasetemp()))
-    assert e.converged
+    assert e.converged and e.steps < load_scenario(name).k_max
 
-
-def test_export_on_the_command_line(tmp_path):
-    out = tmp_path / "experiment.py"
-    res = CliRunner().invoke(app, ["export", "robotarium", "robotarium_s2_m2", "--out",
-                                   str(out), "--no-progress"])
-    assert res.exit_code == 0, res.output
-    assert "20 robots, estimated experiment" in res.output and "gathers at k =" in res.output
-    assert out.is_file()
 
 
 def test_deployment_margin():
