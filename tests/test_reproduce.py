@@ -71,11 +71,26 @@ def test_every_figure_is_written_and_embedded(report):
         assert any(name.startswith(f"fig{n:02d}_") for name in names), n
     html = (rep.directory / "report.html").read_text()
     assert html.count("data:image/png;base64,") == len(names)
+    assert html.count("data:image/gif;base64,") == 1  # the Scenario 3 replay
     # self-contained: nothing fetched from anywhere
     assert not re.search(r"""(src|href)=['"]?(https?:)?//""", html)
     md = (rep.directory / "report.md").read_text()
     for name in names:
         assert f"(figures/{name})" in md
+
+
+def test_scenario3_run_folder_replays_and_views(report):
+    from PIL import Image
+
+    from rendezvous.results import RunResult
+
+    rep, _ = report
+    d = rep.directory / "scenario3_run"
+    r = RunResult.load(d)
+    assert r.k_stop == rep.numbers["scenario3.faults.k_stop"]
+    assert Image.open(d / "run.gif").n_frames == 120
+    assert "window.viewer" in (d / "view.html").read_text()
+    assert "(scenario3_run/run.gif)" in (rep.directory / "report.md").read_text()
 
 
 def test_one_progress_count_over_the_whole_job(report):

@@ -13,7 +13,9 @@ writes a report folder:
   Figs. 2-10 (drawn by :mod:`rendezvous.plotting`);
 * ``numbers.json``: every figure of the tables as one flat ``{key: number}`` mapping (the
   golden numbers of ``--quick`` are this mapping, ``rendezvous/data/golden_quick.json``);
-* ``table3_sweep/``: the Scenario 5 sweep folder (trial records, aggregate tables).
+* ``table3_sweep/``: the Scenario 5 sweep folder (trial records, aggregate tables);
+* ``scenario3_run/``: the Scenario 3 run's folder with its replay ``run.gif`` and viewer
+  page ``view.html`` (:mod:`rendezvous.replay`, :mod:`rendezvous.viewer`).
 
 ``quick=True`` averages fewer deployments and trials (:data:`QUICK`) so that the whole job
 takes well under a minute on two cores; the full run (:data:`FULL`) uses the paper's 50
@@ -89,6 +91,7 @@ ALGORITHMS = ("hierarchical", "consensus", "circumcenter")
 SCENARIO2 = {2: "scenario2_m2", 3: "scenario2_m3", 4: "scenario2_m4"}
 ALGORITHM1_PRESETS = ("scenario1_n10", "scenario1_n20", "scenario1_n30", "scenario5")
 N_FIGURES = 11
+N_WATCH = 3  # the Scenario 3 run's folder, its GIF, its viewer page
 
 
 # ------------------------------------------------------------------ report blocks --
@@ -472,6 +475,24 @@ def _figures(out: Path, prog: _Progress, comparison, table2, faulty, herding, sw
     return made
 
 
+def _watch(out: Path, prog: _Progress, faulty) -> Path:
+    """The Scenario 3 run saved as a run's folder with its replay GIF and viewer page
+    (``rendezvous replay`` / ``view`` / ``export mcap`` read it)."""
+    from .replay import replay
+    from .viewer import write_view
+
+    d = out / "scenario3_run"
+    if d.exists():
+        shutil.rmtree(d)
+    faulty.save(d, figures=False)
+    prog.tick()
+    replay(faulty, gif=d / "run.gif", max_frames=120, size=(5, 5), dpi=64, fps=12, colors=64)
+    prog.tick()
+    write_view(d)
+    prog.tick()
+    return d
+
+
 # ------------------------------------------------------------------ differences --
 def _differences(numbers: dict, s: Settings) -> list[str]:
     from .tables import paper_tables
@@ -610,8 +631,9 @@ def _render_html(blocks, title: str) -> str:
         elif kind == "img":
             path, caption, _ = value
             data = base64.b64encode(Path(path).read_bytes()).decode("ascii")
+            mime = "image/gif" if str(path).endswith(".gif") else "image/png"
             parts.append(f"<figure><img alt='{html.escape(caption, quote=True)}' "
-                         f"src='data:image/png;base64,{data}'><figcaption>"
+                         f"src='data:{mime};base64,{data}'><figcaption>"
                          f"{html.escape(caption)}</figcaption></figure>")
     parts.append("</body></html>\n")
     return "\n".join(parts)
@@ -664,7 +686,7 @@ def reproduce(out="reproduce", quick: bool = False, jobs: int = 1,
     out = _check_out(Path(out))
     t0 = time.perf_counter()
     total = (len(SCENARIO1) * len(ALGORITHMS) * s.deployments + len(SCENARIO2) + 1 + 2
-             + 2 * s.trials + len(ALGORITHM1_PRESETS) * s.graphs + N_FIGURES)
+             + 2 * s.trials + len(ALGORITHM1_PRESETS) * s.graphs + N_FIGURES + N_WATCH)
     prog = _Progress(progress, total)
     prog.tick(0)
     numbers: dict[str, Any] = {}
@@ -675,6 +697,7 @@ def reproduce(out="reproduce", quick: bool = False, jobs: int = 1,
     sweep, t5, w5 = _table_iii(s, prog, numbers, out, jobs)
     ta1, wa1 = _algorithm1(s, prog, numbers)
     figs = _figures(out, prog, comparison, table2, faulty, herding, sweep.directory)
+    watch = _watch(out, prog, faulty)
     wall = time.perf_counter() - t0
     numbers = {k: (None if v is None else (bool(v) if isinstance(v, (bool, np.bool_)) else
                    (int(v) if isinstance(v, (int, np.integer)) else float(v))))
@@ -708,6 +731,13 @@ def reproduce(out="reproduce", quick: bool = False, jobs: int = 1,
         img("fig05_scenario2_convergence.png"),
         ("h2", "Scenario 3: faults"), ("table", t3), img("fig06_scenario3_trajectories.png"),
         img("fig07_scenario3_convergence.png"),
+        ("p", f"The run is saved in `{watch.name}/` with its animation `run.gif` (below) and "
+              f"an interactive page `view.html` (time slider, L(k), hover for a robot's group, "
+              f"parent and distance to its leader); `rendezvous export mcap {watch.name} --out "
+              f"s3.mcap` makes a Foxglove log of it."),
+        ("img", (watch / "run.gif", "Scenario 3 replayed (rendezvous replay): groups, the "
+                 "trees in force (changed links thick), faulty robots, L(k).",
+                 f"{watch.name}/run.gif")),
         ("h2", "Scenario 4: herding"), ("table", t4), img("fig08_scenario4_snapshots.png"),
         ("h2", "Table III: Scenario 5, optimized against random leaders among obstacles"),
         ("table", t5),
