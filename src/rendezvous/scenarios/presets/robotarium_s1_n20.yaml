@@ -21,4 +21,4 @@ dt: 0.033                 # s, the testbed's step (R1)
 k_max: 5000               # 165 s, well under the testbed's 15 minutes (27,000 steps)
 dynamics: {model: unicycle}            # GRITSbot limits, l = 0.05 m, headings seeded
 safety: {barrier: true, safety_radius: 0.2, gain: 100.0, boundary: arena}
-meeting: {rule: realizable}            # reach 0.25 m, spacing 0.25 m (r_s = 0.2 m)
+meeting: {rule: realizable}   # defaults (r_s = 0.2 m): reach 0.25 m, stop: cluster, contact 0.23 m
