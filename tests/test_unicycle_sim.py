@@ -95,18 +95,40 @@ def test_controlled_points_lead_the_axles_and_paths_are_the_real_ones(s2):
     assert r.physical.wheel_saturated_steps == 0  # S_m = 0.1 m/s, half the wheels' top
 
 
-@pytest.mark.parametrize("controller", [None, {"name": "consensus"}, {"name": "circumcenter"}])
-def test_every_algorithm_terminates_under_the_realizable_rule_with_barriers(controller):
-    # spacing 0.4 m: see docs/semantics.md (the default 0.25 m is slow with the cubic
-    # barrier, and the baselines' clusters are not centred on the leader)
-    r = run(on_testbed("scenario1_n10", controller, spacing=0.4))
-    assert r.converged and r.k_stop == r.physical.k_meet_realizable
+def touching(q, members, lead, contact):
+    """Breadth-first search from the leader over members strictly closer than contact."""
+    reached, todo = {lead}, [lead]
+    while todo:
+        i = todo.pop()
+        near = [j for j in members if j not in reached and np.hypot(*(q[i] - q[j])) < contact]
+        reached.update(near)
+        todo.extend(near)
+    return set(members) <= reached
+
+
+@pytest.mark.parametrize("controller", ["hierarchical", "consensus", "circumcenter"])
+def test_every_algorithm_terminates_on_the_robotarium_preset(controller):
+    # the cluster stop (the default, contact r_s + 0.03 = 0.23 m); the disk stop does not
+    # stop these runs (docs/semantics.md, the measurement in "The realizable meeting rule")
+    s = load_scenario("robotarium_s1_n10").resolved()
+    if controller != "hierarchical":
+        s["controller"] = {"name": controller}
+    r = run(s)
+    assert r.converged and r.k_stop == r.physical.k_meet_realizable < r.k_max
     assert r.to_dict()["min_collision_center_distance"] > COLLISION_DISTANCE
     assert r.physical.arena_exits == 0
-    q = r.trajectory[r.k_stop]
+    lead = int(r.leaders[0])
+    members = [i for i in range(r.n_robots) if i != lead]
+    assert touching(r.trajectory[r.k_stop], members, lead, 0.23)
+    assert not touching(r.trajectory[r.k_stop - 1], members, lead, 0.23)
+
+
+def test_the_disk_stop_is_the_old_rule():
+    # spacing 0.4 m: every counted robot within R(9) = 2 x 0.4 m of the leader
+    r = run(on_testbed("scenario1_n10", None, spacing=0.4, stop="disk"))
+    assert r.converged and r.k_stop == r.physical.k_meet_realizable
     lead = r.leaders[0]
-    # 9 counted members: K(9) = 2 rings of 0.4 m
-    assert np.linalg.norm(q - q[lead], axis=1).max() <= 0.8
+    assert np.linalg.norm(r.trajectory[r.k_stop] - r.trajectory[r.k_stop][lead], axis=1).max() <= 0.8
     q = r.trajectory[r.k_stop - 1]
     assert np.linalg.norm(q - q[lead], axis=1).max() > 0.8
 
