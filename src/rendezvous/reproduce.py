@@ -73,8 +73,9 @@ class Settings:
     graphs : int
         Algorithm 1: seeded initial graphs per preset.
     seed : int
-        The master seed of every part (Table I's deployment seeds, Table II-IV's run seed,
-        Table III's base seed, Algorithm 1's graph seeds ``seed .. seed + graphs - 1``).
+        The master seed of every part (Table I's deployment seeds, the run seed of
+        Table II and Scenarios 3-4, Table III's base seed, Algorithm 1's graph seeds
+        ``seed .. seed + graphs - 1``).
     """
 
     deployments: int
