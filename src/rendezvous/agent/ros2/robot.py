@@ -74,9 +74,9 @@ def run_robot(robot_id: int, cfg: dict) -> int:
         if sender != me:
             bundles.setdefault((k, phase, rnd), {})[sender] = recs
 
-    node.create_subscription(Float64MultiArray, f"/robot_{me}/sensing", on_sensing, q)
-    node.create_subscription(Int32MultiArray, "/world/tick", on_tick, q)
-    node.create_subscription(UInt8MultiArray, "/swarm/messages", on_bundle, q)
+    sub_sense = node.create_subscription(Float64MultiArray, f"/robot_{me}/sensing", on_sensing, q)
+    sub_tick = node.create_subscription(Int32MultiArray, "/world/tick", on_tick, q)
+    sub_msg = node.create_subscription(UInt8MultiArray, "/swarm/messages", on_bundle, q)
 
     def ack(k, phase, rnd, flag, missing=()):
         pub_ack.publish(Int32MultiArray(data=[k, phase, rnd, int(flag), agent.parent, agent.root,
@@ -118,8 +118,10 @@ def run_robot(robot_id: int, cfg: dict) -> int:
                 stop.append(True)
 
     # ready once every endpoint is matched (all robots and the world on the shared topic)
+    # (both ends: this robot's writers see their readers and its readers their writers)
     while not (pub_msg.get_subscription_count() >= n + 1 and pub_ack.get_subscription_count() >= 1
-               and pub_cmd.get_subscription_count() >= 1):
+               and pub_cmd.get_subscription_count() >= 1 and sub_msg.get_publisher_count() >= n
+               and sub_tick.get_publisher_count() >= 1 and sub_sense.get_publisher_count() >= 1):
         ex.spin_once(timeout_sec=0.01)
         if os.getppid() != ppid:
             return 1

@@ -34,7 +34,7 @@ from .common import A1, FAULTS, P0, P1, STOP, agent_config, qos, ros_env, unpack
 
 __all__ = ["RosTransport", "run_ros2"]
 
-WAIT_LIMIT = 120.0  # s without progress before the world gives up
+WAIT_LIMIT = 300.0  # s with no message arriving before the world gives up
 
 
 class RobotCrashError(RendezvousError):
@@ -71,6 +71,7 @@ class RosTransport(Controller):
         self.dead: set[int] = set()
         self.rebuilds: list = []
         self.algorithm1_rounds = 0
+        self._seen = 0  # messages received (progress, for WAIT_LIMIT)
         for i in range(n):
             node.create_subscription(Int32MultiArray, f"/robot_{i}/ack", self._on_ack(i), q)
             node.create_subscription(Twist, f"/robot_{i}/cmd_vel", self._on_cmd(i), q)
@@ -79,6 +80,7 @@ class RosTransport(Controller):
     # ------------------------------------------------------------------ callbacks --
     def _on_ack(self, i):
         def cb(msg):
+            self._seen += 1
             k, phase, rnd, flag, parent, root, *missing = (int(x) for x in msg.data)
             if k < 0:
                 self.ready.add(i)
@@ -95,6 +97,7 @@ class RosTransport(Controller):
     def _on_bundle(self, msg):
         from ..messages import size_of
 
+        self._seen += 1
         data = bytes(msg.data)
         sender, k, phase, rnd, stamp, recs = unpack_bundle(data)
         self.latency.append(time.time() - stamp)
@@ -112,9 +115,12 @@ class RosTransport(Controller):
 
     def spin_until(self, cond, what: str) -> None:
         t0 = time.monotonic()
+        seen = self._seen
         while not cond():
             self.executor.spin_once(timeout_sec=0.005)
             self._check_procs()
+            if self._seen != seen:  # something arrived: progress
+                seen, t0 = self._seen, time.monotonic()
             if time.monotonic() - t0 > WAIT_LIMIT:
                 raise RendezvousError(f"ROS 2 world: no progress for {WAIT_LIMIT:.0f} s ({what})")
 
