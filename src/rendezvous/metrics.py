@@ -25,6 +25,10 @@ __all__ = [
     "group_connectivity",
     "connectivity_at",
     "group_connectivity_segments",
+    "group_connectivity_tree",
+    "parent_history",
+    "tree_certificate",
+    "LiveConnectivity",
     "theorem3_ratio",
     "min_pair_distance",
     "min_pair_distance_over",
@@ -313,3 +317,295 @@ def group_connectivity_segments(
                 dense_limit,
             )
     return out
+
+
+# ------------------------------------------------------------ incremental (issue 12) --
+#: A parent link certifies a sensing edge only when its squared length is at most
+#: ``S_R**2 * (1 - _MARGIN)``: a link within rounding of ``S_R`` is left to the full
+#: check, so the certificate never disagrees with the disk graph's own distance test.
+_MARGIN = 1e-12
+
+
+def _structure_ok(parent: np.ndarray, root: np.ndarray, relevant: np.ndarray) -> np.ndarray:
+    """``(..., N)`` bool: a relevant robot's parent chain stays in its group and ends at
+    its leader, a robot of its own group with no parent (pointer jumping, batched over
+    leading axes; ``ceil(log2 N) + 1`` gathers, no loop over robots)."""
+    n = parent.shape[-1]
+    idx = np.broadcast_to(np.arange(n), parent.shape)
+    has = parent >= 0
+    up = np.where(has, parent, idx)
+    same = np.take_along_axis(np.broadcast_to(root, parent.shape), up, axis=-1) == root
+    anc = up
+    for _ in range(max(1, int(np.ceil(np.log2(max(n, 2))))) + 1):
+        anc = np.take_along_axis(anc, anc, axis=-1)
+    top = np.take_along_axis(parent, anc, axis=-1) < 0  # the chain ends at a true root
+    safe_root = np.where(root >= 0, root, 0)
+    return relevant & same & top & (anc == safe_root) & (root >= 0)
+
+
+def tree_certificate(q, parent, root, leaders, sensing_range, obstacles=None):
+    """Which groups the tree alone proves connected at positions ``q`` (Theorem 2, R13).
+
+    A group whose every member's parent link is a sensing edge (length within ``S_R``
+    and, with obstacles, line of sight, R19), whose parent chains stay in the group and
+    end at its leader, has a spanning tree in its induced sensing graph, so it is
+    connected.  ``False`` means *not proven* (the full check decides), never
+    "disconnected".
+
+    Parameters
+    ----------
+    q : (N, 2) float array
+    parent : (N,) int array
+        The tree in force (``-1``: no parent).
+    root : (N,) int array
+        Each robot's leader (``-1``: none).
+    leaders : (M,) int array
+        The groups' leaders (alive ones).
+    sensing_range : float
+    obstacles : Obstacles, optional
+
+    Returns
+    -------
+    (M,) bool array
+
+    Examples
+    --------
+    >>> q = np.array([[0.0, 0.0], [0.5, 0.0], [1.0, 0.0], [5.0, 0.0], [5.9, 0.0]])
+    >>> parent, root = np.array([-1, 0, 1, -1, 3]), np.array([0, 0, 0, 3, 3])
+    >>> tree_certificate(q, parent, root, np.array([0, 3]), 0.8).tolist()
+    [True, False]
+    """
+    q = np.asarray(q, dtype=float)
+    parent = np.asarray(parent)
+    root = np.asarray(root)
+    leaders = np.asarray(leaders)
+    bad = _uncertified_robots(q[None], parent[None], root, leaders, sensing_range,
+                              obstacles)[0]
+    return _groups_ok(bad, root, leaders)
+
+
+def _groups_ok(bad, root, leaders):
+    """``(M,)``: no uncertified member in each group, and its leader heads its group."""
+    n = root.shape[0]
+    hit = np.zeros(n, dtype=bool)
+    hit[root[bad]] = True
+    lead_ok = (root[leaders] == leaders)
+    return ~hit[leaders] & lead_ok
+
+
+def _relevant(root, leaders, n):
+    alive = np.zeros(n, dtype=bool)
+    alive[leaders] = True
+    return (root >= 0) & alive[np.where(root >= 0, root, 0)]
+
+
+def _uncertified_robots(traj, parents, root, leaders, r, obstacles, struct=None,
+                        vis_cache=None):
+    """``(T, N)`` bool: relevant non-leader robots whose parent link is not certified.
+
+    ``traj`` (T, N, 2), ``parents`` (T, N); ``struct`` (T, N) from
+    :func:`_structure_ok` when already known.  ``vis_cache`` (live use): the previous
+    step's ``(a, b, q_a, q_b, visible)`` of the near links, reused where the link and
+    both robots' positions are unchanged.
+    """
+    t_count, n = parents.shape
+    relevant = _relevant(root, leaders, n)
+    kids = relevant & (np.arange(n) != root)
+    if struct is None:
+        struct = _structure_ok(parents, root, relevant)
+    bad = kids[None, :] & ~struct
+    t, i = np.nonzero(kids[None, :] & struct)
+    if not i.size:
+        return bad
+    p = parents[t, i]
+    e = traj[t, i] - traj[t, p]
+    d2 = e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1]
+    short = d2 <= (r * r) * (1.0 - _MARGIN)
+    bad[t[~short], i[~short]] = True
+    if obstacles is not None:
+        sel = np.flatnonzero(short)
+        t, i, p = t[sel], i[sel], p[sel]
+        a, b = np.minimum(i, p), np.maximum(i, p)  # the disk graph's orientation (i < j)
+        qa, qb = traj[t, a], traj[t, b]
+        near = obstacles.near_segments(qa, qb)
+        if near.any():
+            w = np.flatnonzero(near)
+            vis = _visible_dedup(obstacles, t[w], a[w], b[w], qa[w], qb[w], vis_cache)
+            bad[t[w[~vis]], i[w[~vis]]] = True
+    return bad
+
+
+def _visible_dedup(obstacles, t, a, b, qa, qb, cache):
+    """Line of sight of the near parent links, each unchanged run tested once: a link
+    whose pair and both positions equal those of the previous step keeps its answer."""
+    order = np.lexsort((t, b, a))
+    ts, as_, bs = t[order], a[order], b[order]
+    qas, qbs = qa[order], qb[order]
+    fresh = np.ones(order.size, dtype=bool)
+    same_link = (as_[1:] == as_[:-1]) & (bs[1:] == bs[:-1]) & (ts[1:] == ts[:-1] + 1)
+    same_pos = (qas[1:] == qas[:-1]).all(axis=1) & (qbs[1:] == qbs[:-1]).all(axis=1)
+    fresh[1:] = ~(same_link & same_pos)
+    vis_sorted = np.empty(order.size, dtype=bool)
+    known = np.zeros(order.size, dtype=bool)
+    if cache is not None and cache[0] is not None:
+        ca, cb, cqa, cqb, cvis = cache[0]
+        code = as_.astype(np.int64) * (1 << 31) + bs
+        ccode = ca.astype(np.int64) * (1 << 31) + cb
+        pos = np.searchsorted(ccode, code)
+        pos = np.minimum(pos, max(ccode.size - 1, 0))
+        if ccode.size:
+            m = (ccode[pos] == code) & (cqa[pos] == qas).all(axis=1) & (cqb[pos] == qbs).all(axis=1)
+            known = m & fresh
+            vis_sorted[known] = cvis[pos[known]]
+    test = fresh & ~known
+    first = np.flatnonzero(test)
+    vis_sorted[first] = obstacles.visible_segments(qas[first], qbs[first])
+    # the non-fresh rows copy the answer of their run's first row
+    src = np.maximum.accumulate(np.where(fresh, np.arange(order.size), 0))
+    vis_sorted = vis_sorted[src]
+    if cache is not None:
+        cache[0] = (as_, bs, qas, qbs, vis_sorted)  # one step only (live use): sorted by a, b
+    vis = np.empty(order.size, dtype=bool)
+    vis[order] = vis_sorted
+    return vis
+
+
+def parent_history(initial_parent, regen_log, handovers, steps: int) -> np.ndarray:
+    """``(steps + 1, N)``: the tree in force after each step, from a run's change logs.
+
+    Regenerations (R12) act at the start of their step and hand-overs at its end, so
+    both change row ``k`` (regenerations first), as
+    :meth:`rendezvous.sim.engine.Simulation.parent_history`.
+    """
+    p0 = np.asarray(initial_parent, dtype=np.intp)
+    hist = np.empty((steps + 1, p0.size), dtype=np.intp)
+    hist[0] = p0
+    changes: dict[int, list] = {}
+    for k, r, _, new in list(regen_log) + list(handovers):  # regenerations first
+        changes.setdefault(int(k), []).append((r, new))
+    for k in range(1, steps + 1):  # a loop over time, outside the simulation
+        hist[k] = hist[k - 1]
+        for r, new in changes.get(k, ()):
+            hist[k, r] = new
+    return hist
+
+
+def group_connectivity_tree(
+    trajectory: np.ndarray,
+    parents: np.ndarray,
+    segments,
+    sensing_range: float,
+    obstacles=None,
+    dense_limit: int = 400,
+) -> np.ndarray:
+    """:func:`group_connectivity_segments`, exactly, checking the tree first (R13).
+
+    A step where every group's tree certifies it (:func:`tree_certificate`: all parent
+    links sensing edges, chains inside the group) is connected for every group; the full
+    component count (:func:`group_connectivity`) runs only on the other steps.  The
+    result equals :func:`group_connectivity_segments` on every step.
+
+    Parameters
+    ----------
+    trajectory : (K+1, N, 2) float array
+    parents : (K+1, N) int array
+        The tree in force after each step (:func:`parent_history`).
+    segments : sequence of ``(k_start, root, leaders)``
+        As in :func:`group_connectivity_segments`.
+    sensing_range : float
+    obstacles : Obstacles, optional
+    dense_limit : int
+        Passed to the full check.
+
+    Returns
+    -------
+    (K+1, M) bool array
+    """
+    traj = np.asarray(trajectory, dtype=float)
+    parents = np.asarray(parents)
+    t_count = traj.shape[0]
+    m = len(segments[0][2])
+    out = np.ones((t_count, m), dtype=bool)
+    for s, (k0, root, leaders) in enumerate(segments):  # loop over segments (events)
+        k1 = segments[s + 1][0] if s + 1 < len(segments) else t_count
+        k0, k1 = min(int(k0), t_count), min(int(k1), t_count)
+        if k1 <= k0:
+            continue
+        root = np.asarray(root)
+        leaders = np.asarray(leaders)
+        alive = np.flatnonzero(leaders >= 0)
+        if not alive.size:
+            continue
+        lead = leaders[alive]
+        need = _steps_to_check(traj[k0:k1], parents[k0:k1], root, lead, sensing_range,
+                               obstacles)
+        if need.size:
+            out[k0 + need[:, None], alive[None, :]] = group_connectivity(
+                traj[k0:k1][need], root, lead, sensing_range, obstacles, dense_limit)
+    return out
+
+
+def _steps_to_check(traj, parents, root, lead, r, obstacles, chunk=2_000_000):
+    """Steps of a segment where some group's tree does not certify it."""
+    t_count, n = parents.shape
+    if not (root[lead] == lead).all():
+        return np.arange(t_count)
+    relevant = _relevant(root, lead, n)
+    # the structure changes only with the tree: one check per distinct tree
+    new = np.ones(t_count, dtype=bool)
+    new[1:] = (parents[1:] != parents[:-1]).any(axis=1)
+    rows = np.flatnonzero(new)
+    struct_rows = np.empty((rows.size, n), dtype=bool)
+    step = max(1, chunk // max(n, 1))
+    for a in range(0, rows.size, step):  # chunks of distinct trees
+        struct_rows[a:a + step] = _structure_ok(parents[rows[a:a + step]], root, relevant)
+    which = np.cumsum(new) - 1
+    need = np.zeros(t_count, dtype=bool)
+    for a in range(0, t_count, step):  # chunks of time
+        sl = slice(a, a + step)
+        bad = _uncertified_robots(traj[sl], parents[sl], root, lead, r, obstacles,
+                                  struct=struct_rows[which[sl]])
+        need[sl] = bad.any(axis=1)
+    return np.flatnonzero(need)
+
+
+class LiveConnectivity:
+    """Each group's connectivity measured during a run, tree first (R13, issue 12).
+
+    ``check(q, parent, root, leaders)`` returns :func:`connectivity_at`'s ``(M,)``
+    answer exactly; the sparse disk graph is built only on steps where some group's
+    tree does not certify it (:func:`tree_certificate`).  It keeps the structure check
+    of the last tree and the line of sight of the last step's near parent links
+    (reused where nothing moved).
+
+    Attributes
+    ----------
+    full_checks : int
+        Steps on which the full component count ran.
+    """
+
+    def __init__(self, sensing_range: float, obstacles=None):
+        self.r = float(sensing_range)
+        self.obstacles = obstacles
+        self.full_checks = 0
+        self._tree = None  # (parent, root, leaders, struct)
+        self._vis = [None]
+
+    def check(self, q, parent, root, leaders) -> np.ndarray:
+        """``(M,)`` bool: each group's induced sensing graph connected at ``q``."""
+        q = np.asarray(q, dtype=float)
+        n = q.shape[0]
+        t = self._tree
+        if (t is None or not np.array_equal(t[0], parent) or not np.array_equal(t[1], root)
+                or not np.array_equal(t[2], leaders)):
+            relevant = _relevant(root, leaders, n)
+            struct = _structure_ok(np.asarray(parent)[None], root, relevant)
+            t = self._tree = (np.array(parent, copy=True), np.array(root, copy=True),
+                              np.array(leaders, copy=True), struct)
+        bad = _uncertified_robots(q[None], np.asarray(parent)[None], root, leaders, self.r,
+                                  self.obstacles, struct=t[3], vis_cache=self._vis)[0]
+        ok = _groups_ok(bad, np.asarray(root), np.asarray(leaders))
+        if ok.all():
+            return ok
+        self.full_checks += 1
+        return connectivity_at(q, root, leaders, self.r, self.obstacles)

@@ -42,7 +42,7 @@ import numpy as np
 from . import __version__
 from .io import atomic_savez, atomic_write_json, atomic_write_text
 from .obstacles import obstacle_fields, obstacle_summary
-from .metrics import d_sum, group_connectivity, group_connectivity_segments, theorem3_ratio
+from .metrics import d_sum, group_connectivity_tree, parent_history, theorem3_ratio
 
 __all__ = ["RunResult", "Motion", "Trees", "Faults", "HerdingFigures", "ObstacleFigures",
            "Physical", "FLAT_NAMES"]
@@ -446,12 +446,13 @@ class RunResult:
         else:
             if progress is not None:
                 progress(0, 1, phase="connectivity")
-            if len(log.membership) > 1:
-                connected = group_connectivity_segments(traj, log.membership, log.sensing_range,
-                                                        obstacles=log.obstacles)
-            else:
-                connected = group_connectivity(traj, log.initial_root, log.leaders,
-                                               log.sensing_range, obstacles=log.obstacles)
+            # tree first (issue 12): the full component count only on the steps where
+            # some parent link is not a sensing edge; equal to the full check
+            segments = log.membership if len(log.membership) > 1 else [
+                (0, log.initial_root, log.leaders)]
+            parents = parent_history(log.initial_parent, log.regen_log, log.handovers, k_end)
+            connected = group_connectivity_tree(traj, parents, segments, log.sensing_range,
+                                                obstacles=log.obstacles)
             if progress is not None:
                 progress(1, 1, phase="connectivity")
         rk, rr, ro, rn = change_arrays(log.regen_log)

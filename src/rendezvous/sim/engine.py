@@ -43,7 +43,7 @@ import scipy.sparse as sp
 from ..controllers.base import Controller, Observation, Problem, row_norm, saturate
 from ..dynamics import Dynamics, SingleIntegrator
 from ..grouping import Forest
-from ..metrics import connectivity_at
+from ..metrics import LiveConnectivity
 from ..sensing import Frames, SensingModel, make_sensor
 from .events import EventSchedule, Herding, wander_velocity
 from .faults import EngineEventState
@@ -52,8 +52,9 @@ from .meeting import MeetingRule, cluster_met
 
 __all__ = ["Simulation", "StepInfo", "LIVE_CONNECTIVITY_LIMIT"]
 
-# summary recording measures group connectivity during the run up to this many robots
-LIVE_CONNECTIVITY_LIMIT = 5000
+# summary recording measured group connectivity during the run only up to 5000 robots;
+# the tree-first check (metrics.LiveConnectivity, issue 12) lifted the limit: None
+LIVE_CONNECTIVITY_LIMIT = None
 
 
 @dataclass(frozen=True)
@@ -86,8 +87,9 @@ class Simulation:
         Robots' local frames (default aligned with the world).
     connectivity : {"auto", "off"}
         ``auto``: each group's connectivity (R13) at every step, from the trajectory
-        after the run, or with ``summary`` recording measured during the run up to
-        ``LIVE_CONNECTIVITY_LIMIT`` robots; ``off``: not measured (``None``).
+        after the run, or with ``summary`` recording measured during the run, at every
+        size (tree first: :class:`rendezvous.metrics.LiveConnectivity`); ``off``: not
+        measured (``None``).
     record : {"full", "summary"}
         ``full`` keeps the trajectory ``(K+1, N, 2)``; ``summary`` only per-step scalars
         and the final positions (for very large swarms).
@@ -282,10 +284,10 @@ class Simulation:
             meeting_rule=meeting.rule,
             poses=np.empty((k1, n, 3)) if full and heading is not None else None,
             # without a trajectory, each group's connectivity (R13) is measured during the
-            # run (one sparse graph per step) up to LIVE_CONNECTIVITY_LIMIT robots
+            # run: the tree first, a sparse graph only where a parent link is not an edge
             group_connected_live=(
                 np.ones((k1, len(forest.leaders)), dtype=bool)
-                if not full and n <= LIVE_CONNECTIVITY_LIMIT and self.connectivity == "auto"
+                if not full and self.connectivity == "auto"
                 else None
             ),
             # without a trajectory, robots inside an obstacle are counted during the run
@@ -305,6 +307,7 @@ class Simulation:
         self.k_stop: int | None = None
         self.terminated = False
         self.truncated = False
+        self._live_connectivity = LiveConnectivity(self.sensing_range, self.obstacles)
         self._reset_events()
         self._measure(0)
 
@@ -432,10 +435,8 @@ class Simulation:
             if log.group_connected_live is not None:
                 alive = np.flatnonzero(self.leaders_now >= 0)
                 if alive.size:
-                    log.group_connected_live[k, alive] = connectivity_at(
-                        q, self.root, self.leaders_now[alive], self.sensing_range,
-                        self.obstacles,
-                    )
+                    log.group_connected_live[k, alive] = self._live_connectivity.check(
+                        q, self.parent, self.root, self.leaders_now[alive])
         return dmax
 
     @staticmethod
