@@ -295,6 +295,7 @@ def compare(
     seed: int = typer.Option(0, "--seed", "-s", help="Master seed of the per-deployment seeds."),
     out_dir: Optional[Path] = typer.Option(None, "--out", "-o", help="Write tables (CSV, JSON) and figures here."),
     no_progress: bool = typer.Option(False, "--no-progress", help="Never show a progress bar."),
+    batch: str = typer.Option("auto", "--batch", help="Batched runs: auto, off or a number of deployments per batch (same results)."),
 ):
     """Run several algorithms on the same seeded deployments (Table I, Fig. 3)."""
     from .compare import compare as compare_api
@@ -304,7 +305,7 @@ def compare(
         progress = DelayedProgress("compare", enabled=not no_progress, main="runs")
         try:
             result = compare_api(scenario, algorithms=algorithms, deployments=deployments,
-                                 seed=seed, progress=progress)
+                                 seed=seed, progress=progress, batch=batch)
         finally:
             progress.close()
         if out_dir is not None:
@@ -364,6 +365,7 @@ def sweep(
     address: Optional[str] = typer.Option(None, "--address", help="Ray or Dask cluster address (default: a local cluster of --jobs workers)."),
     no_progress: bool = typer.Option(False, "--no-progress", help="Never show a progress bar."),
     no_figures: bool = typer.Option(False, "--no-figures", help="Skip convergence.png and deployment.png."),
+    batch: str = typer.Option("auto", "--batch", help="Batched trials: auto, off or a number of trials per batch (same results)."),
 ):
     """Run (or resume) a Monte-Carlo sweep: trials x grid, tables and figures in --out."""
     import shlex
@@ -389,12 +391,13 @@ def sweep(
             cmd += ["--seed", str(seed)] if seed is not None else []
             cmd += ["--out", str(folder)]
             cmd += ["--no-figures"] if no_figures else []
+            cmd += ["--batch", batch] if batch != "auto" else []
             return shlex.join(cmd)
 
         try:
             res = run_sweep(scenario, trials, folder, sets=sets, seed=seed, jobs=jobs,
                             backend=backend, address=address, progress=progress,
-                            figures=not no_figures, notify=notify)
+                            figures=not no_figures, notify=notify, batch=batch)
         except KeyboardInterrupt as exc:
             progress.close()
             kept = (f"{exc.done} of {plural(exc.total, 'trial')} done, kept in {exc.directory}; "

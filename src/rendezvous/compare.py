@@ -196,6 +196,7 @@ def compare(
     seed: int = 0,
     progress: Callable[[int, int], None] | None = None,
     reference: str | None = None,
+    batch="auto",
 ) -> Comparison:
     """Run every algorithm on the same ``deployments`` seeded deployments of each scenario.
 
@@ -218,6 +219,12 @@ def compare(
     reference : str, optional
         The algorithm the per-deployment ratios divide by (default ``hierarchical`` when
         listed, else the first).
+    batch : {"auto", "off"} or int
+        Batched runs (:mod:`rendezvous.sim.batch`): ``auto`` (default) runs each
+        algorithm on a scenario's deployments as batches of at most
+        :data:`~rendezvous.sim.batch.BATCH_ROBOTS` robots; a number: batches of that many
+        deployments; ``off``: one run at a time.  The tables are the same number for
+        number (runs that cannot join a batch run one by one).
 
     Returns
     -------
@@ -241,6 +248,10 @@ def compare(
     if dup:
         raise CompareError(f"scenario {dup[0]!r} is listed twice (scenario names must differ)")
     variants = {(s.name, a): _with_controller(s, a) for s in items for a in algs}
+    from .sim.batch import BATCH_ROBOTS, run_batched
+    from .sweep.store import check_batch
+
+    batch = check_batch(batch)
     seeds = deployment_seeds(seed, deployments)
     total = len(items) * deployments * len(algs)
     done = 0
@@ -249,44 +260,40 @@ def compare(
     examples = {}
     n_robots = []
     for sc in items:
-        n_here = None
-        for i, sd in enumerate(seeds):
-            base = setup(sc, sd)  # positions, A(0), leaders, trees: shared by every algorithm
-            n_here = int(base.positions.shape[0])
-            geo = geometry_bounds(base)
-            rows = {}
+        # positions, A(0), leaders, trees: one set-up per deployment, shared by every algorithm
+        bases = [setup(sc, sd) for sd in seeds]
+        n_here = int(bases[0].positions.shape[0])
+        geos = [geometry_bounds(b) for b in bases]
+        if batch == "off":
+            size = 1
+        elif batch == "auto":
+            size = max(1, BATCH_ROBOTS // max(n_here, 1))
+        else:
+            size = int(batch)
+        rows: list[dict] = [{} for _ in seeds]
+        for a in algs:
+            for lo in range(0, len(seeds), size):
+                part = range(lo, min(lo + size, len(seeds)))
+                sts = [replace(bases[i], scenario=variants[(sc.name, a)]) for i in part]
+                sims = [st.simulation() for st in sts]
+                cfgs = [st.resolved_config() for st in sts]
+                if size == 1:
+                    results = [sims[0].run(config=cfgs[0], seed=seeds[lo])]
+                else:
+                    results = run_batched(sims, configs=cfgs, seeds=[seeds[i] for i in part])
+                for i, res in zip(part, results):
+                    rows[i][a] = _run_row(sc, int(bases[i].positions.shape[0]), i, seeds[i], a,
+                                          res, geos[i])
+                    if i == 0:
+                        examples[(sc.name, a)] = res
+                    done += 1
+                    if progress is not None:
+                        progress(done, total)
+                del results, sims
+        for i in range(len(seeds)):
+            ref = rows[i][reference]
             for a in algs:
-                st = replace(base, scenario=variants[(sc.name, a)])
-                res = st.simulation().run(config=st.resolved_config(), seed=sd)
-                summary = res.to_dict()
-                rows[a] = {
-                    "scenario": sc.name,
-                    "n_robots": n_here,
-                    "deployment": i,
-                    "seed": sd,
-                    "algorithm": a,
-                    "converged": bool(res.converged),
-                    "k_stop": res.k_stop,
-                    "steps": int(res.steps),
-                    "d_sum": float(res.d_sum),
-                    "connected_every_step": summary["group_graph_connected_every_step"],
-                    "connected_fraction": summary["group_graph_connected_fraction"],
-                    "final_max_distance_to_leader": summary["final_max_distance_to_leader"],
-                    **geo,
-                    "k_stop_over_bound": (res.k_stop / geo["k_bound"]
-                                          if res.converged and geo["k_bound"] > 0 else None),
-                    "d_sum_over_geometry": (res.d_sum / geo["d_geometry"]
-                                            if res.converged and geo["d_geometry"] > 0 else None),
-                    "wall_time": res.wall_time,
-                }
-                if i == 0:
-                    examples[(sc.name, a)] = res
-                done += 1
-                if progress is not None:
-                    progress(done, total)
-            ref = rows[reference]
-            for a in algs:
-                r = rows[a]
+                r = rows[i][a]
                 both = r["converged"] and ref["converged"]
                 r[f"k_stop_over_{reference}"] = r["k_stop"] / ref["k_stop"] if both else None
                 r[f"d_sum_over_{reference}"] = (r["d_sum"] / ref["d_sum"]
@@ -308,6 +315,31 @@ def compare(
         configs={s.name: s.resolved() for s in items},
         wall_time=time.perf_counter() - t0,
     )
+
+
+def _run_row(sc, n_here: int, i: int, sd: int, a: str, res, geo: dict) -> dict[str, Any]:
+    """One run's row of :attr:`Comparison.runs` (the ratios to the reference added later)."""
+    summary = res.to_dict()
+    return {
+        "scenario": sc.name,
+        "n_robots": n_here,
+        "deployment": i,
+        "seed": sd,
+        "algorithm": a,
+        "converged": bool(res.converged),
+        "k_stop": res.k_stop,
+        "steps": int(res.steps),
+        "d_sum": float(res.d_sum),
+        "connected_every_step": summary["group_graph_connected_every_step"],
+        "connected_fraction": summary["group_graph_connected_fraction"],
+        "final_max_distance_to_leader": summary["final_max_distance_to_leader"],
+        **geo,
+        "k_stop_over_bound": (res.k_stop / geo["k_bound"]
+                              if res.converged and geo["k_bound"] > 0 else None),
+        "d_sum_over_geometry": (res.d_sum / geo["d_geometry"]
+                                if res.converged and geo["d_geometry"] > 0 else None),
+        "wall_time": res.wall_time,
+    }
 
 
 def _paper_values(scenario, algorithm: str):

@@ -1,7 +1,8 @@
 """Where a sweep's trials run: ``local`` (a process pool), ``ray`` or ``dask``.
 
-Every backend runs the same pure task function (:func:`rendezvous.sweep.trial.run_task`)
-and hands each finished ``(file name, record)`` to ``on_done`` in the sweep's process,
+Every backend runs the same pure task function (:func:`rendezvous.sweep.trial.run_task`:
+one trial, or a batch of one grid point's trials, ``--batch``) and hands each finished
+``(file name, record)`` to ``on_done`` in the sweep's process,
 which writes it; so the tables do not depend on the backend or the number of workers.
 
 Ray and Dask are optional extras (``rendezvous[ray]``, ``rendezvous[dask]``), imported
@@ -57,7 +58,8 @@ def run_tasks(backend: str, tasks: list, jobs: int, on_done: Callable[[str, dict
 def _local(tasks, jobs, on_done):
     if jobs <= 1 or len(tasks) <= 1:
         for t in tasks:
-            on_done(*run_task(t))
+            for item in run_task(t):
+                on_done(*item)
         return
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -69,7 +71,8 @@ def _local(tasks, jobs, on_done):
     futures = [pool.submit(run_task, t) for t in tasks]
     try:
         for f in as_completed(futures):
-            on_done(*f.result())
+            for item in f.result():
+                on_done(*item)
     except BaseException:
         # Ctrl-C or a failure: drop what has not started, and stop the running trials
         # now rather than waiting for them (their results would not be written anyway)
@@ -173,7 +176,8 @@ def _ray(tasks, jobs, on_done, address=None):
         while pending:
             done, pending = ray.wait(pending, num_returns=1)
             for ref in done:
-                on_done(*ray.get(ref))
+                for item in ray.get(ref):
+                    on_done(*item)
     except BaseException:
         for ref in pending:
             ray.cancel(ref, force=True)
@@ -203,7 +207,8 @@ def _dask(tasks, jobs, on_done, address=None):
     try:
         futures = [client.submit(run_task, t, pure=False) for t in tasks]
         for f in distributed.as_completed(futures):
-            on_done(*f.result())
+            for item in f.result():
+                on_done(*item)
     finally:
         if own:
             cluster = getattr(client, "cluster", None)

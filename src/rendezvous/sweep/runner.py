@@ -11,7 +11,7 @@ from pathlib import Path
 from .backends import check_backend, run_tasks
 from .grid import make_spec
 from .report import write_figures, write_tables
-from .store import load_trials, pending_tasks, prepare_folder
+from .store import check_batch, load_trials, pending_tasks, prepare_folder
 
 __all__ = ["SweepResult", "SweepInterrupted", "SweepWarning", "run_sweep"]
 
@@ -64,6 +64,7 @@ def run_sweep(
     progress: Callable[..., None] | None = None,
     figures: bool = True,
     notify: Callable[[str], None] | None = None,
+    batch="auto",
 ) -> SweepResult:
     """Run (or resume) a sweep into the folder ``out``.
 
@@ -93,6 +94,12 @@ def run_sweep(
     notify : callable, optional
         ``notify(line)`` for what the sweep does on its own (a corrupt trial file run
         again); default a :class:`SweepWarning`.
+    batch : {"auto", "off"} or int
+        Batched trials (:mod:`rendezvous.sim.batch`): ``auto`` (default) runs each grid
+        point's pending trials as a few batches, as many as keep ``jobs`` workers busy
+        (a task = a batch, on every backend); a number: batches of that many trials;
+        ``off``: one trial a task.  The results are the same number for number; trials
+        that cannot join a batch (events, unicycles, ...) run one by one inside theirs.
 
     Returns
     -------
@@ -105,10 +112,11 @@ def run_sweep(
     """
     t0 = time.perf_counter()
     check_backend(backend, jobs)
+    batch = check_batch(batch)
     spec = make_spec(scenario, trials, sets=sets, grid=grid, seed=seed)
     out = Path(out)
     prepare_folder(out, spec)
-    tasks, skipped = pending_tasks(out, spec, notify or _warn)
+    tasks, skipped = pending_tasks(out, spec, notify or _warn, batch=batch, jobs=jobs)
     total = len(spec.points) * spec.trials
     done = [skipped]
     if progress is not None:
@@ -131,6 +139,6 @@ def run_sweep(
     rows, agg = write_tables(out, spec, records)
     if figures:
         write_figures(out, spec, records, progress=progress)
-    return SweepResult(out, rows, agg, ran=len(tasks), skipped=skipped,
+    return SweepResult(out, rows, agg, ran=total - skipped, skipped=skipped,
                        wall_time=time.perf_counter() - t0)
 

@@ -22,7 +22,7 @@ from ..io import atomic_write_json, atomic_write_text
 from .grid import SweepSpec, point_label
 
 __all__ = ["trial_path", "check_folder", "prepare_folder", "read_trial", "pending_tasks",
-           "load_trials"]
+           "load_trials", "check_batch", "batch_sizes"]
 
 
 def trial_path(out: Path, label: str, trial: int) -> Path:
@@ -86,16 +86,82 @@ def read_trial(path: Path, point: dict, seed: int) -> tuple[dict | None, str | N
     return rec, None
 
 
-def pending_tasks(out: Path, spec: SweepSpec,
-                  notify: Callable[[str], None]) -> tuple[list, int]:
+def check_batch(batch) -> str | int:
+    """``--batch``: ``"auto"``, ``"off"`` or a positive trial count (one clear line else)."""
+    if isinstance(batch, str):
+        text = batch.strip().lower()
+        if text in ("auto", "off"):
+            return text
+        try:
+            batch = int(text)
+        except ValueError:
+            raise ScenarioError(f"--batch must be auto, off or a positive number of trials, "
+                                f"got {batch!r}") from None
+    if isinstance(batch, bool) or not isinstance(batch, int) or batch < 1:
+        raise ScenarioError(f"--batch must be auto, off or a positive number of trials, "
+                            f"got {batch!r}")
+    return batch
+
+
+def batch_sizes(pending: int, batch, jobs: int, n_robots: int | None) -> list[int]:
+    """How ``pending`` trials of one grid point are cut into tasks.
+
+    ``off``: one trial a task (sizes all 1).  A number: tasks of that many trials.
+    ``auto``: as few tasks as keep every worker busy, each of at most
+    :data:`rendezvous.sim.batch.BATCH_ROBOTS` robots (trials x robots).
+
+    Examples
+    --------
+    >>> batch_sizes(1000, "auto", 2, 30)
+    [250, 250, 250, 250]
+    >>> batch_sizes(5, 2, 1, 30), batch_sizes(3, "off", 4, 30)
+    ([2, 2, 1], [1, 1, 1])
+    """
+    from ..sim.batch import BATCH_ROBOTS
+
+    if pending <= 0:
+        return []
+    if batch == "off":
+        return [1] * pending
+    if batch == "auto":
+        cap = max(1, BATCH_ROBOTS // max(int(n_robots or 100), 1))
+        tasks = max(min(jobs, pending), -(-pending // cap))
+        tasks = -(-tasks // jobs) * jobs if tasks > jobs else tasks  # whole rounds of workers
+        size = -(-pending // tasks)
+    else:
+        size = int(batch)
+    full, rest = divmod(pending, size)
+    return [size] * full + ([rest] if rest else [])
+
+
+def _robot_count(config: dict, point: dict) -> int | None:
+    from ..scenarios import load_scenario
+
+    try:
+        sc = load_scenario(config, point)
+    except Exception:  # noqa: BLE001 - the trials will say what is wrong
+        return None
+    d = sc.robots.deployment
+    if sc.robots.count is not None:
+        return int(sc.robots.count)
+    return len(d.positions) if getattr(d, "positions", None) is not None else None
+
+
+def pending_tasks(out: Path, spec: SweepSpec, notify: Callable[[str], None],
+                  batch="off", jobs: int = 1) -> tuple[list, int]:
     """The tasks still to run and the number of trials already done.
 
     A trial file that cannot be read is run again: ``notify`` gets one line naming it.
-    Trial 0 of every grid point keeps its deployment, for the deployment figure.
+    Trial 0 of every grid point keeps its deployment, for the deployment figure.  With
+    ``batch`` other than ``"off"`` the pending trials of a grid point are grouped into
+    batch tasks (:func:`batch_sizes`, :func:`rendezvous.sweep.trial.run_trials`); each
+    trial's file is still its own, so a sweep resumes trial by trial.
     """
+    batch = check_batch(batch)
     tasks, skipped = [], 0
     for pi, point in enumerate(spec.points):
         label = point_label(pi, point)
+        todo = []
         for t, s in enumerate(spec.seeds):
             path = trial_path(out, label, t)
             rec, why = read_trial(path, point, s)
@@ -104,7 +170,14 @@ def pending_tasks(out: Path, spec: SweepSpec,
                 continue
             if why is not None:
                 notify(f"{path} is unreadable ({why}): running trial {t} of point {pi} again")
-            tasks.append((path.name, spec.config, point, s, t == 0))
+            todo.append((path.name, s, t == 0))
+        if batch == "off":
+            tasks += [(name, spec.config, point, s, dep) for name, s, dep in todo]
+            continue
+        start = 0
+        for size in batch_sizes(len(todo), batch, jobs, _robot_count(spec.config, point)):
+            tasks.append(("batch", spec.config, point, todo[start:start + size]))
+            start += size
     return tasks, skipped
 
 

@@ -24,7 +24,7 @@ import numpy as np
 from .. import __version__
 from ..errors import RendezvousError
 
-__all__ = ["run_trial", "TRIAL_KEYS", "FAULT_KEYS", "CURVE_POINTS"]
+__all__ = ["run_trial", "run_trials", "run_task", "TRIAL_KEYS", "FAULT_KEYS", "CURVE_POINTS"]
 
 CURVE_POINTS = 1000  # L(k) is stored at about this many steps per trial
 
@@ -83,6 +83,29 @@ def _deployment(scenario, result) -> dict:
     }
 
 
+def _summary(result) -> dict:
+    """``result.to_dict()`` without the one key no record holds (``min_pair_distance``,
+    a scan of the whole trajectory): every other key is the same."""
+    import dataclasses
+
+    ph = result.physical
+    if ph.min_pair_distance is None:
+        result = dataclasses.replace(
+            result, physical=dataclasses.replace(ph, min_pair_distance=float("nan")))
+    return result.to_dict()
+
+
+def _record(result, scenario, record: dict, deployment: bool) -> dict:
+    d = _summary(result)
+    every, curve = _curve(result.lyapunov, result.k_max)
+    record.update(status="ok", **{k: d.get(k) for k in TRIAL_KEYS})
+    record.update({k: f(d) for k, f in FAULT_KEYS.items()})
+    record.update(lyapunov_every=every, lyapunov=curve)
+    if deployment:
+        record["deployment"] = _deployment(scenario, result)
+    return record
+
+
 def run_trial(config: dict, overrides: dict, seed: int, deployment: bool = False) -> dict:
     """Run one trial and return its record (JSON-friendly).
 
@@ -115,18 +138,85 @@ def run_trial(config: dict, overrides: dict, seed: int, deployment: bool = False
     except RendezvousError as exc:
         record.update(status="error", error=str(exc), wall_time=time.perf_counter() - t0)
         return record
-    d = result.to_dict()
-    every, curve = _curve(result.lyapunov, result.k_max)
-    record.update(status="ok", **{k: d.get(k) for k in TRIAL_KEYS})
-    record.update({k: f(d) for k, f in FAULT_KEYS.items()})
-    record.update(lyapunov_every=every, lyapunov=curve)
-    if deployment:
-        record["deployment"] = _deployment(scenario, result)
+    _record(result, scenario, record, deployment)
     record["wall_time"] = time.perf_counter() - t0
     return record
 
 
-def run_task(task) -> tuple[str, dict]:
-    """``(file name, record)`` of a task ``(file name, config, overrides, seed, deployment)``."""
+def run_trials(config: dict, overrides: dict, trials, batch: bool = True) -> list[tuple[str, dict]]:
+    """Run the trials of one grid point together and return ``(file name, record)`` pairs.
+
+    ``trials`` is a sequence of ``(file name, seed, deployment)``.  The scenario is
+    resolved once; each trial is set up from its own seed exactly as :func:`run_trial`
+    does, and the trials that may join a batch run as one
+    :class:`~rendezvous.sim.batch.BatchSimulation` (the others one by one, see
+    :func:`rendezvous.sim.batch.batch_reason`).  Every record is the one
+    :func:`run_trial` gives for that trial, number for number (``wall_time``: the
+    batch's time shared out, plus the trial's own set-up).
+    """
+    from ..api import setup
+    from ..scenarios import load_scenario
+    from ..sim.batch import run_batched
+
+    trials = list(trials)
+    records = [{"overrides": overrides, "seed": int(s), "version": __version__}
+               for _, s, _ in trials]
+    try:
+        scenario = load_scenario(config, overrides)
+    except RendezvousError as exc:
+        for r in records:
+            r.update(status="error", error=str(exc), wall_time=0.0)
+        return [(name, r) for (name, _, _), r in zip(trials, records)]
+    sims, where, setups, own = [], [], [], []
+    for i, (_, s, _) in enumerate(trials):
+        t0 = time.perf_counter()
+        try:
+            st = setup(scenario, seed=int(s))
+            sim = st.simulation()
+        except RendezvousError as exc:
+            records[i].update(status="error", error=str(exc),
+                              wall_time=time.perf_counter() - t0)
+            continue
+        sims.append(sim)
+        setups.append(st)
+        where.append(i)
+        own.append(time.perf_counter() - t0)
+    if sims:
+        t0 = time.perf_counter()
+        cfg = [st.resolved_config() for st in setups]
+        if batch:
+            try:
+                results = run_batched(sims, configs=cfg, seeds=[st.seed for st in setups])
+            except RendezvousError:  # a run's own error: run them one by one to say which
+                results = None
+        else:
+            results = None
+        share = (time.perf_counter() - t0) / len(sims)
+        for j, i in enumerate(where):
+            t1 = time.perf_counter()
+            rec = records[i]
+            try:
+                if results is not None:
+                    res = results[j]
+                else:
+                    if sims[j].k:  # a batch that failed part-way: start the run again
+                        sims[j].reset()
+                    res = sims[j].run(config=cfg[j], seed=setups[j].seed)
+            except RendezvousError as exc:
+                rec.update(status="error", error=str(exc), wall_time=own[j])
+                continue
+            _record(res, scenario, rec, trials[i][2])
+            rec["wall_time"] = own[j] + (share if results is not None else 0.0) + \
+                time.perf_counter() - t1
+    return [(name, r) for (name, _, _), r in zip(trials, records)]
+
+
+def run_task(task) -> list[tuple[str, dict]]:
+    """``[(file name, record), ...]`` of a task: one trial ``(file name, config, overrides,
+    seed, deployment)``, or a batch ``("batch", config, overrides, [(file name, seed,
+    deployment), ...])`` of one grid point (:func:`run_trials`)."""
+    if task[0] == "batch":
+        _, config, overrides, items = task
+        return run_trials(config, overrides, items)
     name, config, overrides, seed, deployment = task
-    return name, run_trial(config, overrides, seed, deployment)
+    return [(name, run_trial(config, overrides, seed, deployment))]
