@@ -80,11 +80,13 @@ class Setup:
         :meth:`simulation` both call it."""
         s = self.scenario
         n = self.positions.shape[0]
-        gib = (s.k_max + 1) * n * 2 * 8 / 2**30
-        if s.output.record == "full" and gib > TRAJECTORY_LIMIT_GIB:
+        o = s.output
+        gib = (s.k_max // o.every + 2 if o.every > 1 else s.k_max + 1) * n * 2 * 8 / 2**30
+        if o.record == "full" and o.store == "memory" and gib > TRAJECTORY_LIMIT_GIB:
             raise ScenarioError(
                 f"the full trajectory of {n} robots over k_max = {s.k_max} steps needs "
-                f"{gib:.1f} GiB; set 'output.record: summary' (per-step figures only) or "
+                f"{gib:.1f} GiB; set 'output.store: disk' (streamed to the run's folder), "
+                "'output.every: K', 'output.record: summary' (per-step figures only) or "
                 "lower k_max"
             )
         controller = self.make_controller()
@@ -124,9 +126,14 @@ class Setup:
                                   boundary=boundary, magnitude_limit=self.scenario.robots.max_speed,
                                   solver=sf.solver)
 
-    def simulation(self) -> Simulation:
+    def simulation(self, out=None) -> Simulation:
+        """The engine of this set-up.  ``out``: the run's folder, where ``output.store:
+        disk`` streams ``trajectory.npy`` (and ``poses.npy``) while it runs (required
+        then; :meth:`RunResult.save <rendezvous.results.RunResult.save>` completes the
+        folder)."""
         s = self.scenario
         controller = self.check()
+        store = _store_folder(s, out, self.positions.shape[0])
         return Simulation(
             self.positions,
             self.forest,
@@ -140,6 +147,8 @@ class Setup:
             strict_range=s.sensing.strict_range,
             record=s.output.record,
             connectivity=s.output.connectivity,
+            every=s.output.every,
+            store=store,
             seed=self.sim_seed,
             obstacles=self.obstacles,
             sensing=s.sensing.to_model(),
@@ -166,6 +175,35 @@ class Setup:
         cfg = self.scenario.resolved()
         cfg["seed"] = self.seed
         return cfg
+
+
+def _store_folder(scenario: Scenario, out, n: int):
+    """The folder ``output.store: disk`` streams into (``None`` for memory), checked:
+    one given, and room on its disk for the largest trajectory the run may keep."""
+    o = scenario.output
+    if o.record != "full" or o.store != "disk":
+        return None
+    if out is None:
+        raise ScenarioError(
+            "output.store: disk streams the trajectory into the run's folder, and none "
+            "was given: use rendezvous run --out DIR (or rendezvous.run(..., out=DIR))")
+    import shutil
+    from pathlib import Path
+
+    from .store import kept_steps
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = kept_steps(scenario.k_max, o.every).size
+    heading = scenario.dynamics.model != "single_integrator"
+    need = rows * n * (2 + 3 * heading) * 8
+    free = shutil.disk_usage(out).free
+    if need > free:
+        raise ScenarioError(
+            f"output.store: disk may write {need / 2**30:.1f} GiB of trajectory "
+            f"({rows} steps of {n} robots) and {out} has {free / 2**30:.1f} GiB free: "
+            "raise output.every, lower k_max or choose another folder")
+    return out
 
 
 def deploy(scenario: Scenario, rng: np.random.Generator) -> np.ndarray:
@@ -355,10 +393,14 @@ def validate(scenario, seed: int | None = None, progress=None) -> Setup:
     return s
 
 
-def run(scenario, seed: int | None = None, progress=None) -> RunResult:
+def run(scenario, seed: int | None = None, progress=None, out=None) -> RunResult:
     """Run a scenario (file path, preset name, mapping or :class:`Scenario`).
 
     Returns a frozen :class:`RunResult` holding the resolved config, seed and version.
+    ``out``: the run's folder, where ``output.store: disk`` streams the trajectory while
+    the run goes (needed then, unused otherwise); ``result.save(out)`` then writes the
+    rest of the folder beside it.
     """
     s = setup(scenario, seed, progress=progress)
-    return s.simulation().run(progress=progress, config=s.resolved_config(), seed=s.seed)
+    return s.simulation(out=out).run(progress=progress, config=s.resolved_config(),
+                                     seed=s.seed)

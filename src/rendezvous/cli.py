@@ -263,7 +263,8 @@ def run(
         with staged as tmp:
             progress = DelayedProgress(f"{scenario}", enabled=not no_progress)
             try:
-                result = run_api(scenario, seed=seed, progress=progress)
+                # output.store: disk streams the trajectory into the staged folder
+                result = run_api(scenario, seed=seed, progress=progress, out=tmp)
                 if tmp is not None:
                     result.save(tmp, figures=False)
                     if result.config.get("output", {}).get("figures", True):

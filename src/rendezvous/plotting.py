@@ -217,6 +217,14 @@ def plot_multipoint(results, axes=None):
     return axes
 
 
+def _row(result, k: int) -> int:
+    """The trajectory row of step ``k``: ``k``, or with ``output.every`` the last kept
+    step at or before ``k`` (:attr:`RunResult.trajectory_steps
+    <rendezvous.results.RunResult.trajectory_steps>`)."""
+    kept = getattr(result, "trajectory_steps", None)
+    return int(k) if kept is None else int(np.searchsorted(kept, int(k), side="right") - 1)
+
+
 def _fault_steps(result):
     """``{robot: (kind, step)}`` of the first fault of each robot, and reconnections."""
     faults, back = {}, {}
@@ -236,7 +244,7 @@ def plot_fault_trajectories(result, ax=None, title: str | None = None):
     traj = result.trajectory
     faults, back = _fault_steps(result)
     for r, (kind, k) in faults.items():
-        k0 = min(k - 1, result.steps)
+        k0 = _row(result, min(k - 1, result.steps))
         where = traj[k0, r] if traj is not None else result.final_positions[r]
         if kind == "mobility_fault":
             if traj is not None:
@@ -245,7 +253,7 @@ def plot_fault_trajectories(result, ax=None, title: str | None = None):
         else:
             ax.scatter(*where, marker="s", facecolors="none", edgecolors="red", s=70, zorder=5)
             if r in back and traj is not None:
-                ax.scatter(*traj[min(back[r] - 1, result.steps), r], marker="^", color="red",
+                ax.scatter(*traj[_row(result, min(back[r] - 1, result.steps)), r], marker="^", color="red",
                            s=50, zorder=5)
         ax.annotate(f"{r}", where, textcoords="offset points", xytext=(6, -10), fontsize=8,
                     color="red")
@@ -343,7 +351,7 @@ def plot_snapshots(results, steps=(100, 200, 300), axes=None, labels=None):
             ax = axes[row, c]
             t_end = min(int(t), r.steps)
             if r.trajectory is not None:
-                tr = r.trajectory[: t_end + 1]
+                tr = r.trajectory[: _row(r, t_end) + 1]
                 for i in range(r.n_robots):
                     ax.plot(tr[:, i, 0], tr[:, i, 1], color=col[i], lw=0.8)
                 now = tr[-1]

@@ -31,7 +31,7 @@ import numpy as np
 
 from .errors import RendezvousError, require
 
-__all__ = ["load_result", "frame_steps", "parents_at_steps", "roots_at_steps",
+__all__ = ["load_result", "frame_steps", "result_frame_steps", "parents_at_steps", "roots_at_steps",
            "status_at_steps", "recent_changes", "replay", "STATUS", "ReplayError"]
 
 #: robot states of :func:`status_at_steps`
@@ -78,6 +78,35 @@ def frame_steps(steps: int, max_frames: int | None) -> np.ndarray:
     if max_frames < 2:
         raise ReplayError(f"max_frames must be at least 2, got {max_frames}")
     return np.unique(np.round(np.linspace(0, steps, int(max_frames))).astype(int))
+
+
+def result_frame_steps(result, max_frames: int | None) -> np.ndarray:
+    """The steps of a result shown: :func:`frame_steps` over the steps its trajectory
+    kept (every step, or those of ``output.every``, :attr:`RunResult.recorded_steps
+    <rendezvous.results.RunResult.recorded_steps>`), the first and the last always in."""
+    kept = getattr(result, "recorded_steps", None)
+    if kept is None or getattr(result, "trajectory_steps", None) is None:
+        return frame_steps(result.steps, max_frames)
+    return kept[frame_steps(kept.size - 1, max_frames)]
+
+
+def _rows(result, steps) -> np.ndarray:
+    """The trajectory rows of ``steps`` (kept steps, :func:`result_frame_steps`)."""
+    rows = getattr(result, "trajectory_rows", None)
+    return np.asarray(steps) if rows is None else rows(steps)
+
+
+def _extent(traj) -> tuple[np.ndarray, np.ndarray]:
+    """Smallest and largest ``x, y`` over a trajectory, a chunk of steps at a time (a
+    streamed trajectory, a memory map, is never read whole into memory)."""
+    traj = np.asarray(traj)
+    step = max(1, 2**21 // max(1, traj[0].size))
+    lo, hi = np.full(2, np.inf), np.full(2, -np.inf)
+    for a in range(0, traj.shape[0], step):  # a loop over chunks of steps
+        c = np.asarray(traj[a:a + step]).reshape(-1, 2)
+        lo = np.fmin(lo, np.nanmin(c, axis=0))
+        hi = np.fmax(hi, np.nanmax(c, axis=0))
+    return lo, hi
 
 
 def _apply_log(initial: np.ndarray, steps: np.ndarray, k: np.ndarray, robot: np.ndarray,
@@ -188,9 +217,11 @@ def hold_steps(result, steps) -> int:
 
 def arena_limits(result, pad: float = 0.1) -> tuple[tuple[float, float], tuple[float, float]]:
     """The x and y limits that hold the arena of the config and every position."""
-    pts = result.trajectory.reshape(-1, 2) if result.trajectory is not None else np.vstack(
-        [result.initial_positions, result.final_positions])
-    lo, hi = np.nanmin(pts, axis=0), np.nanmax(pts, axis=0)
+    if result.trajectory is not None:
+        lo, hi = _extent(result.trajectory)
+    else:
+        pts = np.vstack([result.initial_positions, result.final_positions])
+        lo, hi = np.nanmin(pts, axis=0), np.nanmax(pts, axis=0)
     arena = (result.config or {}).get("arena") or {}
     if arena.get("x") and arena.get("y"):
         lo = np.minimum(lo, [arena["x"][0], arena["y"][0]])
@@ -232,6 +263,7 @@ class _Painter:
 
         self.r = result
         self.steps = np.asarray(steps)
+        self.rows = _rows(result, self.steps)
         self.parents = parents_at_steps(result, self.steps)
         self.roots = roots_at_steps(result, self.steps)
         self.status = status_at_steps(result, self.steps)
@@ -292,7 +324,7 @@ class _Painter:
 
     def draw(self, f: int) -> np.ndarray:
         r, k = self.r, int(self.steps[f])
-        q = r.trajectory[k]
+        q = np.asarray(r.trajectory[int(self.rows[f])])
         parent = self.parents[f]
         kids = np.flatnonzero(parent >= 0)
         segs = np.stack([q[kids], q[parent[kids]]], axis=1)
@@ -360,7 +392,7 @@ def replay(source, gif=None, mp4=None, fps: float = 20.0, max_frames: int | None
     imageio = require("imageio.v2", "video") if mp4 is not None else None
     if mp4 is not None:
         require("imageio_ffmpeg", "video")
-    steps = frame_steps(result.steps, max_frames)
+    steps = result_frame_steps(result, max_frames)
     painter = _Painter(result, steps, size=size, dpi=dpi)
     written: list[Path] = []
     frames = []

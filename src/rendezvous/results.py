@@ -74,7 +74,10 @@ class Motion(_Record):
     initial_positions, final_positions : (N, 2) float arrays
         ``q(0)`` and ``q(K)``.
     trajectory : (K+1, N, 2) float array or None
-        Positions at every step (``None`` when recorded in summary mode).
+        Positions at every step (``None`` when recorded in summary mode).  With
+        ``output.every: K`` only the kept steps' rows (``trajectory_steps``); with
+        ``output.store: disk`` a read-only memory map of the run folder's
+        ``trajectory.npy`` (:mod:`rendezvous.store`).
     lyapunov : (K+1,) float array
         ``L`` (Eq. 13, R6) over counted robots.
     max_parent_distance : (K+1,) float array
@@ -91,6 +94,10 @@ class Motion(_Record):
         without events (then ``path_length`` of the counted robots).
     group_connected : (K+1, M) bool array or None
         Whether each group's induced sensing graph is connected at step ``k`` (R13).
+    trajectory_steps : (F,) int array or None
+        The step of each row of ``trajectory`` (and ``poses``) when not every step was
+        kept (``output.every > 1``: 0, the multiples of ``every`` and ``K``,
+        :func:`rendezvous.store.kept_steps`); ``None``: row ``k`` is step ``k``.
     """
 
     initial_positions: np.ndarray
@@ -103,6 +110,7 @@ class Motion(_Record):
     counted: np.ndarray
     counted_path_length: np.ndarray | None = None
     group_connected: np.ndarray | None = None
+    trajectory_steps: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -259,7 +267,7 @@ FLAT_NAMES: dict[str, tuple[str, str]] = {
     **{n: ("motion", n) for n in (
         "initial_positions", "final_positions", "trajectory", "lyapunov",
         "max_parent_distance", "max_distance_to_leader", "path_length", "counted",
-        "counted_path_length", "group_connected")},
+        "counted_path_length", "group_connected", "trajectory_steps")},
     **{n: ("trees", n) for n in (
         "leaders", "root", "initial_parent", "final_parent", "tree_distance", "handover_k",
         "handover_robot", "handover_old", "handover_new", "final_root", "final_leaders",
@@ -314,6 +322,7 @@ _ARRAYS = (
     "regroup_new",
     "poses",
     "final_real_positions",
+    "trajectory_steps",
 )
 # run.json keys in the order the flat result wrote them
 _META = (
@@ -435,12 +444,17 @@ class RunResult:
         if log.final_positions is None:
             raise ValueError("the run's log is not finished: call Simulation.finish() first")
         k_end = int(log.steps)
-        traj = None if log.trajectory is None else log.trajectory[: k_end + 1].copy()
+        if log.record_every is None:
+            traj = None if log.trajectory is None else log.trajectory[: k_end + 1].copy()
+            poses = None if log.poses is None else log.poses[: k_end + 1].copy()
+        else:  # the recorder's kept rows; a memory map of a streamed file is not copied
+            traj, poses = (None if a is None else a if isinstance(a, np.memmap) else a.copy()
+                           for a in (log.trajectory, log.poses))
         hk, hr, ho, hn = change_arrays(log.handovers)
         connected = None
         if log.connectivity == "off":
             pass
-        elif traj is None:
+        elif log.measured_live:  # summary or recorded (issue 12): measured every step
             live = log.group_connected_live
             connected = None if live is None else live[: k_end + 1].copy()
         else:
@@ -458,7 +472,8 @@ class RunResult:
         rk, rr, ro, rn = change_arrays(log.regen_log)
         gk, gr, go, gn = change_arrays(log.regroup_log)
         goals = log.herding_goals
-        obst = obstacle_fields(log.obstacles, traj, log.final_positions,
+        obst = obstacle_fields(log.obstacles, None if log.measured_live else traj,
+                               log.final_positions,
                                counted=None if log.inside_obstacle is None
                                else log.inside_obstacle[: k_end + 1].copy())
         return cls(
@@ -483,6 +498,8 @@ class RunResult:
                 counted=log.counted.copy(),
                 counted_path_length=None if log.counted_path is None else log.counted_path.copy(),
                 group_connected=connected,
+                trajectory_steps=(None if log.record_every in (None, 1)
+                                  else np.asarray(log.trajectory_steps, dtype=np.intp).copy()),
             ),
             trees=Trees(
                 leaders=log.leaders.copy(),
@@ -524,7 +541,7 @@ class RunResult:
                 meeting_rule=log.meeting_rule,
                 k_meet_paper=log.k_meet_paper,
                 k_meet_realizable=log.k_meet_realizable,
-                poses=None if log.poses is None else log.poses[: k_end + 1].copy(),
+                poses=poses,
                 final_real_positions=(None if log.final_real_positions is None
                                       else log.final_real_positions.copy()),
                 min_pair_distance=log.min_pair_distance,
@@ -565,6 +582,29 @@ class RunResult:
         in summary recording.  Figures draw these (issue 9 item 2)."""
         poses = self.physical.poses
         return self.trajectory if poses is None else poses[..., :2]
+
+    @property
+    def recorded_steps(self) -> np.ndarray | None:
+        """The step of each row of :attr:`trajectory` (``0..K`` unless ``output.every``
+        kept fewer, :attr:`trajectory_steps`); ``None`` in summary recording."""
+        if self.trajectory is None:
+            return None
+        kept = self.motion.trajectory_steps
+        return np.arange(self.steps + 1) if kept is None else kept
+
+    def trajectory_rows(self, steps) -> np.ndarray:
+        """The rows of :attr:`trajectory` that hold ``steps`` (each a kept step: with
+        ``output.every > 1`` other steps have no row, ``ValueError``)."""
+        steps = np.asarray(steps, dtype=np.intp)
+        kept = self.motion.trajectory_steps
+        if kept is None:
+            return steps
+        rows = np.searchsorted(kept, steps)
+        bad = (rows >= kept.size) | (kept[np.minimum(rows, kept.size - 1)] != steps)
+        if bad.any():
+            raise ValueError(f"step {int(steps[bad].flat[0])} was not kept (output.every: "
+                             f"rows are steps {kept[:3].tolist()}...)")
+        return rows
 
     def pair_distance_min(self) -> float | None:
         """:attr:`min_pair_distance`, or, when the run did not measure it, computed from
@@ -724,17 +764,30 @@ class RunResult:
         """Write ``metrics.json``, ``config.yaml``, ``result.npz`` and the figures.
 
         ``run.json`` and ``result.npz`` hold the flat fields (:data:`FLAT_NAMES`), the
-        same files as before the sub-records.
+        same files as before the sub-records.  A streamed trajectory (and poses, a
+        memory map, ``output.store: disk``) stays in ``trajectory.npy`` (``poses.npy``)
+        beside them: nothing is done when it is already that folder's file, otherwise it
+        is copied chunk by chunk (:mod:`rendezvous.store`); ``trajectory_steps`` (in
+        ``result.npz``) gives each row's step when ``output.every`` kept fewer.
         """
         import yaml
+
+        from .store import STORE_FILES, copy_array
 
         d = Path(directory)
         d.mkdir(parents=True, exist_ok=True)
         arrays = {}
         for name in _ARRAYS:
             value = getattr(self, name)
-            if value is not None:
-                arrays[name] = np.asarray(value)
+            if value is None:
+                continue
+            if name in STORE_FILES and isinstance(value, np.memmap):
+                copy_array(value, d / STORE_FILES[name])
+                continue
+            arrays[name] = np.asarray(value)
+        for name, file in STORE_FILES.items():  # no stale stream beside an in-memory array
+            if name in arrays and (d / file).exists():
+                (d / file).unlink()
         atomic_savez(d / "result.npz", **arrays)
         meta = {name: getattr(self, name) for name in _META}
         atomic_write_json(d / "run.json", meta)
@@ -749,13 +802,20 @@ class RunResult:
     @classmethod
     def load(cls, directory) -> "RunResult":
         """Read a folder written by :meth:`save` (also by versions before the
-        sub-records: the files are the same)."""
+        sub-records: the files are the same).  A streamed trajectory and poses
+        (``trajectory.npy``, ``poses.npy``) are opened as read-only memory maps: nothing
+        of them is read until used."""
         import yaml
+
+        from .store import STORE_FILES, open_array
 
         d = Path(directory)
         meta = json.loads((d / "run.json").read_text())
         with np.load(d / "result.npz") as z:
             arrays = {name: z[name] for name in _ARRAYS if name in z.files}
+        for name, file in STORE_FILES.items():  # streamed: read lazily (a memory map)
+            if name not in arrays and (d / file).exists():
+                arrays[name] = open_array(d / file)
         config = yaml.safe_load((d / "config.yaml").read_text()) or {}
         for name in _ARRAYS:  # absent optional arrays (written as missing) stay None
             arrays.setdefault(name, None)

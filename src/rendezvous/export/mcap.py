@@ -199,12 +199,13 @@ def export_mcap(source, out, max_frames: int | None = None) -> dict:
 
     from ..io import publish
     from ..plotting import _colors
-    from ..replay import (_need_trajectory, frame_steps, hold_steps, load_result,
-                          parents_at_steps, recent_changes, roots_at_steps, status_at_steps)
+    from ..replay import (_need_trajectory, _rows, hold_steps, load_result, parents_at_steps,
+                          recent_changes, result_frame_steps, roots_at_steps, status_at_steps)
 
     result = load_result(source)
     _need_trajectory(result)
-    steps = frame_steps(result.steps, max_frames)
+    steps = result_frame_steps(result, max_frames)  # kept steps (output.every)
+    rows = _rows(result, steps)
     parents = parents_at_steps(result, steps)
     roots = roots_at_steps(result, steps)
     status = status_at_steps(result, steps)
@@ -271,7 +272,7 @@ def export_mcap(source, out, max_frames: int | None = None) -> dict:
             for f, k in enumerate(steps.tolist()):
                 ns = k * dt_ns
                 ts = _stamp(ns)
-                q = traj[k]
+                q = np.asarray(traj[int(rows[f])])  # one row of a memory map is read
                 parent, root, st = parents[f], roots[f], status[f]
                 leaders = set(int(x) for x in root[root >= 0].tolist())
                 col = [colors[group_of[int(r)] % len(colors)] if int(r) in group_of else gray

@@ -312,11 +312,27 @@ class OutputConfig(_Strict):
 
     ``connectivity``: ``auto`` measures each group's connectivity at every step (R13);
     ``off`` skips it (for speed on very large swarms).
+
+    With ``record: full`` (issue 12, :mod:`rendezvous.store`): ``store: memory`` keeps the
+    trajectory in memory, ``store: disk`` streams it in chunks to ``trajectory.npy``
+    (and the poses of unicycles to ``poses.npy``) in the run's folder (``rendezvous run
+    --out DIR``), for runs whose trajectory does not fit in memory; ``every: K`` keeps
+    every ``K``-th step (plus step 0 and the final step).  The figures otherwise computed
+    from the trajectory are then measured at every step (exact whatever ``K`` is).
     """
 
     record: Literal["full", "summary"] = "full"
     connectivity: Literal["auto", "off"] = "auto"
     figures: bool = True
+    store: Literal["memory", "disk"] = "memory"
+    every: int = Field(1, ge=1, strict=True, description="keep every K-th step (full record)")
+
+    @model_validator(mode="after")
+    def _full_only(self):
+        if self.record != "full" and (self.store != "memory" or self.every != 1):
+            raise ValueError("output.store and output.every are only read with "
+                             "output.record: full (summary keeps no trajectory)")
+        return self
 
 
 EVENT_KINDS = ("mobility_fault", "comm_fault", "reconnect", "link_failure", "link_recovery",

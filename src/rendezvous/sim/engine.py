@@ -93,6 +93,14 @@ class Simulation:
     record : {"full", "summary"}
         ``full`` keeps the trajectory ``(K+1, N, 2)``; ``summary`` only per-step scalars
         and the final positions (for very large swarms).
+    every : int
+        With ``full``: keep every ``every``-th step of the trajectory (and poses), plus
+        step 0 and the final step (:func:`rendezvous.store.kept_steps`).
+    store : path, optional
+        With ``full``: stream the trajectory (and poses) in chunks to ``.npy`` files in
+        this folder instead of keeping them in memory (:mod:`rendezvous.store`).  With
+        ``every > 1`` or a ``store``, the figures otherwise computed from the trajectory
+        after the run are measured at every step, as in a summary run.
     seed : int or numpy SeedSequence, optional
         Seeds the run's generator (passed to the controller).
     obstacles : Obstacles, optional
@@ -156,6 +164,8 @@ class Simulation:
         strict_range: bool = False,
         record: str = "full",
         connectivity: str = "auto",
+        every: int = 1,
+        store=None,
         seed=None,
         obstacles=None,
         sensing: SensingModel | None = None,
@@ -185,6 +195,10 @@ class Simulation:
             raise ValueError("connectivity must be 'auto' or 'off'")
         self.record = record
         self.connectivity = connectivity
+        if isinstance(every, bool) or int(every) != every or every < 1:
+            raise ValueError(f"every must be a positive integer, got {every!r}")
+        self.every = int(every)
+        self.store = store
         self.seed = seed
         # a SeedSequence counts the children spawned from it (the noisy sensor spawns
         # one): keep its state as given, so that every reset() and every Simulation of
@@ -256,6 +270,10 @@ class Simulation:
         self._refresh_masks()
         k1 = self.k_max + 1
         full = self.record == "full"
+        # a recorder keeps a decimated or streamed trajectory (rendezvous.store); the
+        # figures otherwise taken from the trajectory are then measured every step
+        recorded = full and (self.every > 1 or self.store is not None)
+        in_memory = full and not recorded
         forest = self.forest
         self.log = log = RunLog(
             n_robots=n,
@@ -271,7 +289,7 @@ class Simulation:
             initial_root=forest.root.copy(),
             initial_parent=forest.parent.copy(),
             tree_distance=forest.distance.copy(),
-            trajectory=np.empty((k1, n, 2)) if full else None,
+            trajectory=np.empty((k1, n, 2)) if in_memory else None,
             lyapunov=np.full(k1, np.nan),
             max_parent_distance=np.full(k1, np.nan),
             max_distance_to_leader=np.full(k1, np.nan),
@@ -282,21 +300,34 @@ class Simulation:
             dynamics=getattr(self.dynamics, "name", type(self.dynamics).__name__),
             barrier=self.barrier is not None,
             meeting_rule=meeting.rule,
-            poses=np.empty((k1, n, 3)) if full and heading is not None else None,
+            poses=np.empty((k1, n, 3)) if in_memory and heading is not None else None,
             # without a trajectory, each group's connectivity (R13) is measured during the
             # run: the tree first, a sparse graph only where a parent link is not an edge
             group_connected_live=(
                 np.ones((k1, len(forest.leaders)), dtype=bool)
-                if not full and self.connectivity == "auto"
+                if not in_memory and self.connectivity == "auto"
                 else None
             ),
             # without a trajectory, robots inside an obstacle are counted during the run
             inside_obstacle=(
-                np.zeros(k1, dtype=np.intp) if not full and self.obstacles is not None else None
+                np.zeros(k1, dtype=np.intp) if not in_memory and self.obstacles is not None
+                else None
             ),
+            record_every=self.every if recorded else None,
         )
-        if full:
+        if in_memory:
             log.trajectory[0] = self.q
+        old = getattr(self, "_rec", None)
+        if old is not None and old.steps is None:
+            old.abort()  # a reset() before the end: drop the partial files
+        self._rec = None
+        if recorded:
+            from ..store import TrajectoryRecorder
+
+            self._rec = TrajectoryRecorder(
+                n, self.k_max, self.every, folder=self.store, dynamics=dyn,
+                arena=None if self._track else self.arena, measure_pairs=not self._track)
+            self._rec.write(0, self.q)
         if self._track:
             self._reset_tracking()
         # the hot loop writes through these names (the log's own arrays)
@@ -486,6 +517,8 @@ class Simulation:
         self.k = k
         if self._traj is not None:
             self._traj[k] = q_next
+        elif self._rec is not None:
+            self._rec.write(k, q_next)
         dmax = self._measure(k)
         if self._herding_live:
             self._check_herding(k, dmax)
@@ -650,6 +683,11 @@ class Simulation:
         """
         log = self.log
         k = self.k
+        rec = self._rec
+        if rec is not None:  # the kept steps, on disk or in memory (rendezvous.store)
+            rec.close(self.q)
+            log.trajectory, log.poses, log.trajectory_steps = rec.trajectory, rec.poses, rec.steps
+            log.trajectory_file = None if self.store is None else str(self.store)
         if self._traj is not None:
             traj = self._traj[: k + 1]
             hist = self.parent_history()
@@ -684,6 +722,9 @@ class Simulation:
                 i0, s0 = self._barrier_counts
                 log.barrier_infeasible_steps = self.barrier.infeasible_steps - i0
                 log.barrier_solved_steps = self.barrier.solved_steps - s0
+        elif rec is not None:  # measured every step by the recorder
+            log.min_pair_distance = float(rec.min_pair)
+            log.arena_exits = rec.arena_exits
         elif self._traj is not None and self.arena is not None:
             (x0, x1), (y0, y1) = self.arena
             t = self._traj[: k + 1]

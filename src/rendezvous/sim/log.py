@@ -67,7 +67,11 @@ class RunLog:
     Per step ``k = 0..k_max`` (rows past ``steps`` unset)
         ``trajectory`` ``(k_max+1, N, 2)`` (``None`` in summary recording): the
         controlled points; ``poses`` ``(k_max+1, N, 3)`` the real ``(x, y, theta)`` of a
-        model with headings in full recording (else ``None``),
+        model with headings in full recording (else ``None``); a *recorded* run
+        (``record_every`` set: ``output.every > 1`` or ``output.store: disk``,
+        :mod:`rendezvous.store`) leaves both ``None`` while it runs and writes at the end
+        the kept rows only (in memory, or read-only memory maps of the streamed files in
+        ``trajectory_file``), their steps in ``trajectory_steps``,
         ``lyapunov`` (L, Eq. 13), ``max_distance_to_leader``, ``max_parent_distance``
         (R13; from the trajectory after the run in full recording),
         ``group_connected_live`` ``(k_max+1, M)`` (R13 measured during a summary run, or
@@ -166,6 +170,17 @@ class RunLog:
     wheel_saturated_steps: int | None = None
     barrier_infeasible_steps: int | None = None
     barrier_solved_steps: int | None = None
+    # issue 12: a decimated or streamed trajectory (rendezvous.store)
+    record_every: int | None = None
+    trajectory_steps: np.ndarray | None = None
+    trajectory_file: str | None = None
+
+    @property
+    def measured_live(self) -> bool:
+        """Whether the figures otherwise computed from the trajectory after the run
+        (R13 connectivity, robots inside obstacles, parent distances) were measured at
+        every step during the run: summary recording, or a recorded trajectory."""
+        return self.trajectory is None or self.record_every is not None
 
     def orphan_spells(self) -> list[dict]:
         """Every orphan spell (R18): the closed ones, then the open ones (``to_step``

@@ -60,11 +60,11 @@ def _finite(a, digits: int | None = None) -> list:
 
 def run_page(result, max_frames: int | None = 1000, digits: int = 6) -> str:
     """The HTML page of one run (a :class:`RunResult`); positions rounded to ``digits``."""
-    from ..replay import (_need_trajectory, arena_limits, frame_steps, hold_steps,
-                          parents_at_steps, recent_changes, roots_at_steps, status_at_steps)
+    from ..replay import (_need_trajectory, _rows, arena_limits, hold_steps, parents_at_steps,
+                          recent_changes, result_frame_steps, roots_at_steps, status_at_steps)
 
     _need_trajectory(result)
-    steps = frame_steps(result.steps, max_frames)
+    steps = result_frame_steps(result, max_frames)  # kept steps (output.every)
     parents = parents_at_steps(result, steps)
     d = result.to_dict()
     name = (result.config or {}).get("name", "run")
@@ -96,7 +96,7 @@ def run_page(result, max_frames: int | None = 1000, digits: int = 6) -> str:
         "k_stop": result.k_stop,
         "steps": int(result.steps),
         "frames": steps.tolist(),
-        "positions": _finite(np.asarray(result.trajectory)[steps], digits),
+        "positions": _finite(np.asarray(result.trajectory)[_rows(result, steps)], digits),
         "parents": parents.ravel().tolist(),
         "roots": roots_at_steps(result, steps).ravel().tolist(),
         "status": status_at_steps(result, steps).ravel().tolist(),
