@@ -174,3 +174,105 @@ def test_tree_check_on_a_hierarchical_run_needs_no_full_count():
     need = _steps_to_check(log.trajectory[: log.steps + 1], hist, log.initial_root,
                            log.leaders, log.sensing_range, None)
     assert need.size == 0  # Theorem 2: every parent link stays an edge
+
+
+# ------------------------------------------------------------- Algorithm 1 at scale --
+from rendezvous.deployment import jittered_grid  # noqa: E402
+from rendezvous.distributed import algorithm1_figures, build_global_graph  # noqa: E402
+from rendezvous.leaders import center_leaders  # noqa: E402
+
+
+@pytest.mark.parametrize("words", [1, 2, 3])
+def test_algorithm1_figures_equal_the_message_passing(words):
+    """The figures without the knowledge matrix equal the simulated run's, on random
+    (also disconnected) graphs, whatever the sources per sweep."""
+    for seed in range(25):
+        rng = np.random.default_rng(seed)
+        n = int(rng.integers(1, 400))
+        q = rng.uniform(0, np.sqrt(n / 3.33), (n, 2))
+        g = disk_graph(q, 0.8)
+        a, b = build_global_graph(g), algorithm1_figures(g, block_words=words)
+        for f in ("rounds_to_complete", "rounds_to_detect", "messages", "edge_records",
+                  "hop_diameter"):
+            assert getattr(a, f) == getattr(b, f), (seed, f)
+        assert np.array_equal(a.complete_round, b.complete_round)
+        assert np.array_equal(a.component, b.component)
+
+
+def test_algorithm1_figures_on_hand_built_graphs():
+    import scipy.sparse as sp
+
+    def graph(n, edges):
+        e = np.array(edges)
+        w = np.ones(len(e))
+        return sp.csr_matrix((np.r_[w, w], (np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]])),
+                             shape=(n, n))
+
+    path = algorithm1_figures(graph(4, [(0, 1), (1, 2), (2, 3)]))
+    # ends learn the far edge after 2 rounds, the middle robots after 1
+    assert path.complete_round.tolist() == [2, 1, 1, 2]
+    assert path.eccentricity.tolist() == [3, 2, 2, 3]
+    assert (path.rounds_to_complete, path.rounds_to_detect, path.hop_diameter) == (2, 3, 3)
+    assert path.messages == 1 * 3 + 2 * 2 + 2 * 2 + 1 * 3
+    square = algorithm1_figures(graph(4, [(0, 1), (1, 2), (2, 3), (3, 0)]))
+    # the opposite robot's two edges meet at distance 2... min(d) = 1 for every edge
+    assert square.complete_round.tolist() == [1, 1, 1, 1]
+    lone = algorithm1_figures(graph(3, [(0, 1)]))
+    assert lone.complete_round.tolist() == [0, 0, 0]
+    assert lone.rounds_to_detect == 1 and lone.messages == 2
+
+
+def test_algorithm1_figures_on_a_jittered_grid_of_the_scale_benchmark():
+    h = np.sqrt(9 / 30)
+    q = jittered_grid(2000, h, 0.2 * h, np.random.default_rng(3))
+    g = disk_graph(q, 0.8)
+    a, b = build_global_graph(g), algorithm1_figures(g)
+    assert (a.messages, a.edge_records, a.rounds_to_complete) == (
+        b.messages, b.edge_records, b.rounds_to_complete)
+    assert b.to_dict()["knowledge_bits"] == 2000 * a.n_edges
+
+
+def test_center_leaders_are_distinct_compact_and_seeded():
+    rng = np.random.default_rng(0)
+    blobs = np.concatenate([rng.normal(c, 0.2, (50, 2)) for c in ((0, 0), (10, 0), (0, 10))])
+    lead = center_leaders(blobs, 3, seed=1)
+    assert sorted(lead // 50) == [0, 1, 2]  # one leader per blob
+    assert np.array_equal(lead, center_leaders(blobs, 3, seed=1))
+    many = center_leaders(blobs, 150, seed=2)
+    assert np.unique(many).size == 150
+    with pytest.raises(rv.errors.ScenarioError):
+        center_leaders(blobs, 151)
+
+
+def test_scale_pipeline_at_small_n_checks_every_step_live():
+    """The benchmark's pipeline at N = 400: summary recording, the tree-first check at
+    every step, its answers equal the full check's on the final positions."""
+    h = np.sqrt(9 / 30)
+    n = 400
+    q = jittered_grid(n, h, 0.2 * h, np.random.default_rng(0))
+    g = disk_graph(q, 0.8)
+    forest = build_forest(g, center_leaders(q, 10, seed=0))
+    sim = Simulation(q, forest, Hierarchical(0.4), k_max=3000, record="summary", **PAPER)
+    r = sim.run()
+    assert r.converged and r.group_connected.shape == (r.steps + 1, 10)
+    assert r.group_connected.all()
+    # the full count ran exactly on the steps with a parent link longer than S_R (a
+    # hand-over to a grandparent up to ~0.81 m away: the groups stayed connected)
+    long = int((r.max_parent_distance[1:] ** 2 > 0.8**2 * (1 - 1e-12)).sum())
+    assert sim._live_connectivity.full_checks == long
+    assert np.array_equal(connectivity_at(sim.q, sim.root, forest.leaders, 0.8),
+                          r.group_connected[-1])
+
+
+def test_live_check_has_no_robot_limit_any_more():
+    from rendezvous.sim import engine
+
+    assert engine.LIVE_CONNECTIVITY_LIMIT is None
+    h = np.sqrt(9 / 30)
+    n = 6000  # above the old 5,000-robot limit
+    q = jittered_grid(n, h, 0.2 * h, np.random.default_rng(1))
+    forest = build_forest(disk_graph(q, 0.8), center_leaders(q, 100, seed=0))
+    sim = Simulation(q, forest, Hierarchical(0.4), k_max=3, record="summary", **PAPER)
+    r = sim.run()
+    assert r.group_connected is not None and r.group_connected.shape == (4, 100)
+    assert r.group_connected.all()

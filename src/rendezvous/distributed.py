@@ -82,6 +82,23 @@ robot (per directed link under loss).  Graphs with ``N * E > MAX_KNOWLEDGE_BITS 
 jittered grids of the paper's density (``benchmarks/bench_distributed.py``) a call takes
 about 0.03 s at ``N = 1000`` and 8-10 s at ``N = 10000`` (125 rounds, 1.8e9 records).
 
+At scale (issue 12)
+-------------------
+Every robot ends holding the whole edge list, so the knowledge is ``N * E`` bits: on the
+paper's density (about 3.15 edges per robot) ``N = 10^5`` needs ``3.2e10`` bits (3.9 GiB)
+and ``N = 10^6`` ``3.2e12`` (390 GiB); the final state itself cannot be held, whatever
+the algorithm.  :func:`algorithm1_figures` computes the lossless run's figures exactly
+without it: a record ``(u, v)`` reaches robot ``i`` after ``min(d(i, u), d(i, v))``
+rounds, so ``complete_round[i]`` is ``ecc(i)`` when an edge joins two robots at hop
+distance ``ecc(i)`` from ``i`` and ``ecc(i) - 1`` otherwise, and the counts follow from
+it (see :func:`build_global_graph`'s notes).  The eccentricities and that last-layer edge
+come from a bit-parallel breadth-first search from every robot (64 sources per word,
+``O(N (N + E) / 64)`` word operations, ``N x W`` words of memory for ``64 W`` sources at a
+time); the message flow itself (who holds which record when) is not simulated.  The cost
+is quadratic in ``N``: about a minute at ``N = 10^5`` (``benchmarks/bench_scale.py``);
+at ``N = 10^6`` only the hop diameter (hence ``rounds_to_complete`` in ``{D - 1, D}``)
+is computed.
+
 References
 ----------
 Sec. IV-A and Algorithm 1 of the paper (inspired by the consensus algorithm of its
@@ -103,6 +120,8 @@ from .errors import RendezvousError
 __all__ = [
     "GraphBuildResult",
     "build_global_graph",
+    "Algorithm1Figures",
+    "algorithm1_figures",
     "local_lists",
     "InvalidGraphError",
     "GraphTooLargeError",
@@ -764,3 +783,190 @@ def _component_hop_diameters(g: sp.csr_matrix, n_comp: int, labels: np.ndarray) 
             np.minimum(upper, e + d, out=upper)
         out[comp] = int(lower.max())
     return out
+
+
+# --------------------------------------------------------------------- at scale
+
+
+@dataclass(frozen=True, eq=False)
+class Algorithm1Figures:
+    """The lossless Algorithm 1 figures of :class:`GraphBuildResult`, without the
+    knowledge matrix (:func:`algorithm1_figures`); field meanings as there."""
+
+    rounds_to_complete: int
+    rounds_to_detect: int
+    messages: int
+    edge_records: int
+    hop_diameter: int
+    complete_round: np.ndarray
+    eccentricity: np.ndarray
+    component: np.ndarray
+    n_edges: int
+
+    def to_dict(self) -> dict:
+        """JSON-friendly summary: scalars only."""
+        return {
+            "n_robots": int(self.complete_round.shape[0]),
+            "n_edges": self.n_edges,
+            "hop_diameter": self.hop_diameter,
+            "rounds_to_complete": self.rounds_to_complete,
+            "rounds_to_detect": self.rounds_to_detect,
+            "messages": self.messages,
+            "edge_records": self.edge_records,
+            "knowledge_bits": int(self.complete_round.shape[0]) * self.n_edges,
+        }
+
+
+def algorithm1_figures(graph, *, block_words: int | None = None) -> Algorithm1Figures:
+    """Algorithm 1's lossless figures, exactly, for graphs too large for its knowledge.
+
+    Equal to :func:`build_global_graph`'s ``rounds_to_complete``, ``rounds_to_detect``,
+    ``messages``, ``edge_records``, ``hop_diameter`` and ``complete_round`` without loss,
+    computed from hop distances (module notes, "At scale") in ``O(N + E)`` memory per
+    64 sources instead of the ``N * E`` bits every robot's final list takes.
+
+    Parameters
+    ----------
+    graph : (N, N) scipy.sparse matrix
+        Symmetric sensing graph (as for :func:`build_global_graph`).
+    block_words : int, optional
+        Sources per sweep, in 64s (performance only).
+
+    Returns
+    -------
+    Algorithm1Figures
+        Also ``eccentricity`` (N,): each robot's hop eccentricity in its component.
+
+    References
+    ----------
+    Sec. IV-A and Algorithm 1 of the paper; SEMANTICS R20.
+
+    Examples
+    --------
+    >>> import numpy as np, scipy.sparse as sp
+    >>> tri = sp.csr_matrix(np.array([[0, 1.0, 1.2], [1.0, 0, 0.9], [1.2, 0.9, 0]]))
+    >>> f = algorithm1_figures(tri)
+    >>> f.rounds_to_complete, f.rounds_to_detect, f.messages, f.edge_records
+    (1, 2, 12, 18)
+    """
+    g = _canonical_graph(graph)
+    n = g.shape[0]
+    indptr, indices = g.indptr, g.indices
+    deg = np.diff(indptr).astype(np.int64)
+    row_of = np.repeat(np.arange(n), deg)
+    n_edges = int(indices.size // 2)
+    hops = sp.csr_matrix((np.ones(indices.size), indices, indptr), shape=g.shape)
+    n_comp, component = csgraph.connected_components(hops, directed=False)
+    if block_words is None:
+        block_words = max(1, min(4, -(-n // 64)))
+    per_block = 64 * block_words
+    order = _source_order(hops, per_block)
+    ecc = np.zeros(n, dtype=np.int64)
+    top_edge = np.zeros(n, dtype=bool)  # an edge inside the last layer
+    for start in range(0, n, per_block):  # blocks of 64 W sources
+        src = order[start:start + per_block]
+        e, t = _bfs_block(src, n, indptr, indices, row_of, block_words)
+        ecc[src], top_edge[src] = e, t
+    complete = np.where(top_edge, ecc, np.maximum(ecc - 1, 0))
+    comp_edges = np.bincount(component[row_of[indices > row_of]], minlength=n_comp)
+    has = deg > 0
+    rounds = int(complete.max()) if n else 0
+    return Algorithm1Figures(
+        rounds_to_complete=rounds,
+        rounds_to_detect=rounds + 1,
+        messages=int((deg[has] * (complete[has] + 1)).sum()),
+        edge_records=int((deg * comp_edges[component]).sum()),
+        hop_diameter=int(ecc.max()) if n else 0,
+        complete_round=complete,
+        eccentricity=ecc,
+        component=component.astype(np.intp),
+        n_edges=n_edges,
+    )
+
+
+def _source_order(hops, per_block: int) -> np.ndarray:
+    """Sources grouped by graph-Voronoi cell of about ``per_block`` robots, so that one
+    sweep's wavefronts travel together (performance only)."""
+    n = hops.shape[0]
+    if n <= per_block:
+        return np.arange(n)
+    seeds = np.random.default_rng(0).choice(n, size=max(1, n // per_block), replace=False)
+    dist, _, cell = csgraph.dijkstra(hops, directed=False, unweighted=True,
+                                     indices=np.sort(seeds), min_only=True,
+                                     return_predecessors=True)
+    cell = np.where(cell < 0, np.arange(n), cell)  # components without a seed
+    return np.lexsort((dist, cell))
+
+
+def _bfs_block(src, n, indptr, indices, row_of, words):
+    """Breadth-first search from every source of ``src`` at once, one bit each.
+
+    Returns each source's eccentricity and whether an edge joins two robots of its last
+    layer (both robots learn the source's bit in the same round).  A round touches only
+    the robots next to the last round's learners (their CSR rows), never all links.
+    """
+    k = np.zeros((n, words), dtype=np.uint64)
+    bit = np.arange(src.size)
+    np.bitwise_or.at(k, (src, bit // 64),
+                     np.left_shift(np.uint64(1), (bit % 64).astype(np.uint64)))
+    nbits = words * 64
+    ecc = np.zeros(nbits, dtype=np.int64)
+    inner = np.full(nbits, -1, dtype=np.int64)  # the round of a same-layer edge
+    senders = np.sort(src)
+    delta = k[senders]
+    live = np.bitwise_or.reduce(delta, axis=0)  # sources whose last round was round 0
+    is_sender = np.zeros(n, dtype=bool)
+    mark = np.zeros(n, dtype=bool)
+    slot = np.zeros(n, dtype=np.intp)
+    c = 0
+    while senders.size:
+        c += 1
+        is_sender[senders] = True
+        slot[senders] = np.arange(senders.size)
+        mark[indices[_csr_span(indptr, senders)]] = True
+        receivers = np.flatnonzero(mark)
+        mark[receivers] = False
+        span = _csr_span(indptr, receivers)
+        snd = indices[span]
+        keep = is_sender[snd]
+        rcv = row_of[span[keep]]
+        snd = snd[keep]
+        first = np.ones(rcv.size, dtype=bool)
+        np.not_equal(rcv[1:], rcv[:-1], out=first[1:])
+        starts = np.flatnonzero(first)
+        received = np.bitwise_or.reduceat(delta[slot[snd]], starts, axis=0)
+        rec = rcv[starts]
+        new = received & ~k[rec]
+        # sources whose bit arrived nowhere new ended at round c - 1: an edge inside
+        # that last layer joins two of round c - 1's learners (the senders)
+        now = np.bitwise_or.reduce(new, axis=0) if rec.size else np.zeros_like(live)
+        ended = live & ~now
+        if ended.any() and c > 1:
+            both = is_sender[rcv]
+            same = delta[slot[rcv[both]]] & delta[slot[snd[both]]] & ended
+            if same.size:
+                inner[_bits(np.bitwise_or.reduce(same, axis=0))] = c - 1
+        is_sender[senders] = False
+        changed = new.any(axis=1)
+        senders, delta = rec[changed], new[changed]
+        live = now
+        if senders.size:
+            k[senders] |= delta
+            ecc[_bits(now)] = c
+    m = src.size
+    return ecc[:m], (inner[:m] == ecc[:m]) & (ecc[:m] > 0)
+
+
+def _bits(words: np.ndarray) -> np.ndarray:
+    """Indices of the set bits of a ``(W,)`` uint64 array (bit ``b`` of word ``w`` is
+    ``64 w + b``)."""
+    return np.flatnonzero(np.unpackbits(words.astype("<u8").view(np.uint8), bitorder="little"))
+
+
+def _csr_span(indptr, rows):
+    """Positions of all CSR entries of ``rows``, concatenated."""
+    lens = indptr[rows + 1] - indptr[rows]
+    if not lens.sum():
+        return np.empty(0, dtype=np.intp)
+    start = np.repeat(indptr[rows] - np.concatenate([[0], np.cumsum(lens)[:-1]]), lens)
+    return start + np.arange(int(lens.sum()))
