@@ -180,6 +180,9 @@ class BatchSimulation:
         """
         from ..results import RunResult
 
+        if getattr(self, "_ran", False):
+            raise RuntimeError("a batch runs once; build a new one from fresh runs")
+        self._ran = True
         t0 = time.perf_counter()
         self._loop(progress)
         wall = (time.perf_counter() - t0) / len(self.sims)
@@ -193,152 +196,259 @@ class BatchSimulation:
         return out
 
     # ------------------------------------------------------------------ the loop --
+    def _pack(self, ids: np.ndarray, k: int) -> None:
+        """Concatenate the current state of the trials ``ids`` (slot ``s`` = trial
+        ``ids[s]``, rows ``s n .. s n + n - 1``): at the start, and again whenever half of
+        the trials have stopped (stopped trials leave the arrays)."""
+        sims = self.sims
+        st = self._state
+        n = self._n
+        self._ids = ids = np.asarray(ids, dtype=np.intp)
+        nb = ids.size
+        offs = np.arange(nb, dtype=np.intp) * n
+        pick = [sims[b] for b in ids.tolist()]
+        self._q = np.concatenate([st["q"][b] for b in ids.tolist()])
+        self._parent = np.concatenate([_offset(st["parent"][b], o)
+                                       for b, o in zip(ids.tolist(), offs.tolist())])
+        self._path = np.concatenate([st["path"][b] for b in ids.tolist()])
+        self._root = np.concatenate([_offset(s.root, o) for s, o in zip(pick, offs.tolist())])
+        self._active = np.ones(nb * n, dtype=bool)
+        self._is_leader = np.concatenate([s.is_leader for s in pick])
+        self._cidx = np.concatenate([s._counted_idx + o for s, o in zip(pick, offs.tolist())])
+        self._croot = np.concatenate([s._counted_root + o for s, o in zip(pick, offs.tolist())])
+        self._radii = np.stack([s._radii for s in pick])  # (B, C)
+        self._rmin = np.array([s._rmin for s in pick])
+        self._rmax = self._radii.max(axis=1)
+        self._bound = st["bound"][ids]
+        group = np.concatenate([_offset(s._group, o) for s, o in zip(pick, offs.tolist())])
+        s0 = sims[0]
+        frames = None
+        if s0.frames is not None:
+            frames = Frames(theta=np.concatenate([s.frames.theta for s in pick]),
+                            origin=np.concatenate([s.frames.origin for s in pick]))
+        self._sensor = BatchSensor(s0.sensing_range, frames, s0.strict_range, n, nb)
+        self._sensor.obstacles = s0.obstacles
+        meeting = s0.meeting
+        leaders = np.concatenate([s.forest.leaders + o for s, o in zip(pick, offs.tolist())])
+        self._ctrl.reset(Problem(
+            n_robots=nb * n, leaders=leaders, dt=s0.dt, max_speed=s0.max_speed,
+            sensing_range=s0.sensing_range, merge_radius=s0.merge_radius,
+            reach=meeting.reach if meeting.realizable else None), s0.rng)
+        self._cpairs = None
+        if meeting.cluster:
+            iu, ju = np.triu_indices(n, 1)
+            pi = (iu[None, :] + offs[:, None]).ravel()
+            pj = (ju[None, :] + offs[:, None]).ravel()
+            gi = group[pi]
+            keep = (gi >= 0) & (gi == group[pj])
+            leads = leaders.reshape(nb, -1)  # (B, M)
+            members = np.bincount(group[group >= 0], minlength=nb * n)
+            self._cpairs = (pi[keep], pj[keep], gi[keep], leads, members.take(leads) - 1)
+            self._near_k = None  # the contact candidates are built at the next check
+        # a new epoch of the trajectory buffer: its chunk row 0 is step k
+        self._epochs.append((k, ids, []))
+
+    def _save(self, slots) -> None:
+        """Store the current state of the trials in ``slots`` per trial (positions, tree
+        in local ids, path lengths, stop bound)."""
+        st = self._state
+        n = self._n
+        for sl in np.asarray(slots).tolist():
+            bi = int(self._ids[sl])
+            lo = sl * n
+            st["q"][bi] = self._q[lo:lo + n].copy()
+            p = self._parent[lo:lo + n]
+            st["parent"][bi] = np.where(p >= 0, p - lo, -1).astype(np.intp)
+            st["path"][bi] = self._path[lo:lo + n].copy()
+            st["bound"][bi] = self._bound[sl]
+
+    def _record_q(self, k: int) -> None:
+        k0, _, chunks = self._epochs[-1]
+        ci, cj = divmod(k - k0, _CHUNK)
+        if ci == len(chunks):
+            chunks.append(np.empty((_CHUNK,) + self._q.shape))
+        chunks[ci][cj] = self._q
+
     def _loop(self, progress) -> None:
         sims = self.sims
         s0 = sims[0]
-        nb = len(sims)
-        n = s0.q0.shape[0]
-        c = s0._counted_idx.size
+        nb_all = len(sims)
+        self._n = n = s0.q0.shape[0]
         k_max = s0.k_max
-        offs = [b * n for b in range(nb)]
-        q = np.concatenate([s.q for s in sims])
-        parent = np.concatenate([_offset(s.parent, o) for s, o in zip(sims, offs)])
-        root = np.concatenate([_offset(s.root, o) for s, o in zip(sims, offs)])
-        active = np.ones(nb * n, dtype=bool)
-        is_leader = np.concatenate([s.is_leader for s in sims])
-        cidx = np.concatenate([s._counted_idx + o for s, o in zip(sims, offs)])
-        croot = np.concatenate([s._counted_root + o for s, o in zip(sims, offs)])
-        radii = np.stack([s._radii for s in sims])  # (B, C)
-        rmin = np.array([s._rmin for s in sims])
-        rmax = radii.max(axis=1)
-        group = np.concatenate([_offset(s._group, o) for s, o in zip(sims, offs)])
+        self._state = {
+            "q": [s.q.copy() for s in sims],
+            "parent": [s.parent.copy() for s in sims],
+            "path": [np.zeros(n) for _ in sims],
+            "bound": np.array([s._meet_bound for s in sims]),
+        }
+        self._ctrl = copy.deepcopy(s0.controller)
+        self._epochs = []
+        self._pack(np.arange(nb_all), 0)
+        self._record_q(0)
         meeting = s0.meeting
-        realizable = meeting.realizable
         eps = s0.merge_radius
-        kmp = np.full(nb, -1, dtype=np.int64)  # first step Eq. 15 held
-        kmr = np.full(nb, -1, dtype=np.int64)  # first step the realizable condition held
-        bound = np.array([s._meet_bound for s in sims])
-        frames = None
-        if s0.frames is not None:
-            frames = Frames(theta=np.concatenate([s.frames.theta for s in sims]),
-                            origin=np.concatenate([s.frames.origin for s in sims]))
-        sensor = BatchSensor(s0.sensing_range, frames, s0.strict_range, n, nb)
-        sensor.obstacles = s0.obstacles
-        ctrl = copy.deepcopy(s0.controller)
-        ctrl.reset(Problem(
-            n_robots=nb * n,
-            leaders=np.concatenate([s.forest.leaders + o for s, o in zip(sims, offs)]),
-            dt=s0.dt, max_speed=s0.max_speed, sensing_range=s0.sensing_range,
-            merge_radius=eps, reach=meeting.reach if realizable else None), s0.rng)
-        # same-group pairs of every trial, for the cluster stop's contact graph
-        cpairs = None
-        if meeting.cluster:
-            iu, ju = np.triu_indices(n, 1)
-            pi = (iu[None, :] + np.array(offs, dtype=np.intp)[:, None]).ravel()
-            pj = (ju[None, :] + np.array(offs, dtype=np.intp)[:, None]).ravel()
-            gi = group[pi]
-            keep = (gi >= 0) & (gi == group[pj])
-            cpairs = (pi[keep], pj[keep], pi[keep] // n)
         c2 = float(meeting.contact) * float(meeting.contact)
         dt = s0.dt
         vmax = s0.max_speed
-        path = np.zeros(nb * n)
-        chunks = [np.empty((_CHUNK, nb * n, 2))]
-        chunks[0][0] = q
-        lyap = np.empty((nb, k_max + 1))
-        dmaxs = np.empty((nb, k_max + 1))
-        alive = np.ones(nb, dtype=bool)
-        self._end = np.full(nb, k_max, dtype=np.int64)
-        self._stopped = np.zeros(nb, dtype=bool)
-        self._final_q = [None] * nb
-        self._final_parent = [None] * nb
-        self._final_path = [None] * nb
-        hand = []  # (k, robots, old, new), global ids
+        self._skin = 0.25 * float(meeting.contact)
+        self._kmp = kmp = np.full(nb_all, -1, dtype=np.int64)  # first step Eq. 15 held
+        self._kmr = kmr = np.full(nb_all, -1, dtype=np.int64)  # realizable condition
+        self._lyap = lyap = np.empty((k_max + 1, nb_all))
+        self._dmaxs = dmaxs = np.empty((k_max + 1, nb_all))
+        self._end = np.full(nb_all, k_max, dtype=np.int64)
+        self._stopped = np.zeros(nb_all, dtype=bool)
+        self._hand = []  # (k, trial, robot, old, new), local ids
+        self._done = np.zeros(nb_all, dtype=bool)  # stopped, state saved
         k = 0
-        while k < k_max and alive.any():
+        while k < k_max:
             k += 1
+            q = self._q
+            parent = self._parent
+            sensor = self._sensor
             sensor.update(q)
-            cmd = ctrl.step(Observation(k, sensor, parent, root, active, is_leader, None))
+            cmd = self._ctrl.step(Observation(k, sensor, parent, self._root, self._active,
+                                              self._is_leader, None))
             v, speed = saturate(sensor.to_world(cmd.velocity), vmax)
             q_next = np.multiply(v, dt)
             q_next += q
-            q = q_next
-            path += dt * speed
+            self._q = q = q_next
+            self._path += dt * speed
             new_parent = cmd.new_parent
             if new_parent is not None:
                 changed = np.flatnonzero(new_parent != parent)
                 if changed.size:
-                    live = alive[changed // n]
-                    if not live.all():
-                        changed = changed[live]
-                    if changed.size:
-                        hand.append((k, changed, parent[changed],
-                                     new_parent[changed].astype(np.intp)))
-                    parent = np.array(new_parent, dtype=np.intp, copy=True)
-            ci, cj = divmod(k, _CHUNK)
-            if ci == len(chunks):
-                chunks.append(np.empty((_CHUNK, nb * n, 2)))
-            chunks[ci][cj] = q
-            d = q.take(cidx, axis=0) - q.take(croot, axis=0)
+                    slot = changed // n
+                    base = slot * n
+                    self._hand.append((k, self._ids[slot], changed - base,
+                                       parent[changed] - base,
+                                       new_parent[changed].astype(np.intp) - base))
+                    self._parent = np.array(new_parent, dtype=np.intp, copy=True)
+            self._record_q(k)
+            ids = self._ids
+            nb = ids.size
+            d = q.take(self._cidx, axis=0) - q.take(self._croot, axis=0)
             x = d[:, 0]
             y = d[:, 1]
-            dl = np.sqrt(x * x + y * y).reshape(nb, c)
-            lyap[:, k] = dl.sum(axis=1)
+            dl = np.sqrt(x * x + y * y).reshape(nb, -1)
+            lyap[k, ids] = dl.sum(axis=1)
             dm = dl.max(axis=1)
-            dmaxs[:, k] = dm
-            cand = alive & (dm <= bound)
+            dmaxs[k, ids] = dm
+            cand = dm <= self._bound
+            stop = None
             if cand.any():
-                stop = self._check(k, cand, dm, dl, q, eps, kmp, kmr, rmin, radii, rmax,
-                                   bound, meeting, cpairs, c2, cidx, croot, n)
-                if stop.size:
-                    for b in stop.tolist():
-                        self._freeze(b, k, q, parent, path, n, True)
-                    alive[stop] = False
+                stop = self._check(k, cand, dm, dl, eps, kmp, kmr, meeting, c2, vmax * dt)
             if progress is not None and k % 200 == 0:
                 progress(k, k_max, phase="simulate")
-        for b in np.flatnonzero(alive).tolist():  # truncated at k_max (or never stepped)
-            self._freeze(b, k, q, parent, path, n, False)
-        self._chunks = chunks
-        self._lyap = lyap
-        self._dmaxs = dmaxs
-        self._kmp = kmp
-        self._kmr = kmr
-        self._hand = hand
-        self._n = n
+            if stop is not None and stop.size:
+                # the stopped trials' state at their own k_stop; their slots stay until
+                # the next compaction, moving on, but nothing of theirs is read again
+                self._save(stop)
+                self._end[ids[stop]] = k
+                self._stopped[ids[stop]] = True
+                self._done[ids[stop]] = True
+                self._bound[stop] = -np.inf  # never checked again
+                alive = np.flatnonzero(~self._done[ids])
+                if not alive.size:
+                    break
+                if alive.size <= nb // 2:  # compact: the stopped trials leave the arrays
+                    self._save(alive)
+                    self._pack(ids[alive], k + 1)
+        else:
+            self._save(np.flatnonzero(~self._done[self._ids]))  # truncated at k_max
 
-    def _check(self, k, cand, dm, dl, q, eps, kmp, kmr, rmin, radii, rmax, bound, meeting,
-               cpairs, c2, cidx, croot, n) -> np.ndarray:
+    def _check(self, k, cand, dm, dl, eps, kmp, kmr, meeting, c2, step_len) -> np.ndarray:
         """The engine's ``_check_meeting`` for the trials within their bound, at once:
-        returns the trials that stop at ``k``."""
-        paper = cand & (kmp < 0) & (dm <= eps)
-        kmp[paper] = k
-        test = cand & (kmr < 0)
-        test &= (dm <= rmin) | (dl <= radii).all(axis=1)
+        returns the slots of the trials that stop at ``k``."""
+        ids = self._ids
+        b = np.flatnonzero(cand)
+        tb = ids[b]
+        kp = kmp[tb]
+        kr = kmr[tb]
+        dmb = dm[b]
+        paper = (kp < 0) & (dmb <= eps)
+        kp[paper] = k
+        test = (kr < 0) & ((dmb <= self._rmin[b]) | (dl[b] <= self._radii[b]).all(axis=1))
         if test.any():
             met = test.copy()
             if meeting.cluster:
-                need = test & (dm >= meeting.contact)
+                need = test & (dmb >= meeting.contact)
                 if need.any():
-                    met[need] = self._clusters(need, q, cpairs, c2, cidx, croot, n)
-            kmr[met] = k
+                    full = np.zeros(ids.size, dtype=bool)
+                    full[b[need]] = True
+                    met[need] = self._clusters(full, c2, k, step_len, dl,
+                                               meeting.contact)[b[need]]
+            kr[met] = k
+        kmp[tb] = kp
+        kmr[tb] = kr
         # _set_meet_bound for the checked trials
-        b = np.flatnonzero(cand)
-        nb_ = np.where(kmp[b] < 0, eps, -1.0)
-        nb_ = np.where(kmr[b] < 0, np.maximum(nb_, rmax[b]), nb_)
-        bound[b] = nb_
-        km = kmr if meeting.realizable else kmp
-        return b[km[b] == k]
+        nb_ = np.where(kp < 0, eps, -1.0)
+        nb_ = np.where(kr < 0, np.maximum(nb_, self._rmax[b]), nb_)
+        self._bound[b] = nb_
+        km = kr if meeting.realizable else kp
+        return b[km == k]
 
-    @staticmethod
-    def _clusters(need, q, cpairs, c2, cidx, croot, n) -> np.ndarray:
-        """:func:`rendezvous.sim.meeting.cluster_met` of the trials in ``need`` (their
-        contact graphs are disjoint blocks of one graph)."""
+    def _near_pairs(self, k: int, step_len: float):
+        """Same-group pairs that may be in contact before the candidates are rebuilt:
+        those within ``contact + skin`` now.  Each robot moves at most ``S_m dt`` a step
+        (R2), so a pair left out stays at least ``contact`` apart for the next
+        ``skin / (2 S_m dt)`` steps (a margin of 1e-6 of the skin against rounding): the
+        exact test below is made on every pair that could pass it."""
+        pi, pj, pg, leads, need_edges = self._cpairs
+        if self._near_k is not None:
+            k0, near = self._near_k
+            if 2.0 * (k - k0) * step_len * (1.0 + 1e-9) < self._skin * (1.0 - 1e-6):
+                return near
+        q = self._q
+        x = q[:, 0]
+        y = q[:, 1]
+        dx = x.take(pi) - x.take(pj)
+        dy = y.take(pi) - y.take(pj)
+        r = float(np.sqrt(self._c2)) + self._skin
+        sel = np.flatnonzero(dx * dx + dy * dy < r * r)
+        near = (pi[sel], pj[sel], pg[sel], pi[sel] // self._n)
+        self._near_k = (k, near)
+        return near
+
+    def _clusters(self, need, c2, k, step_len, dl, contact) -> np.ndarray:
+        """:func:`rendezvous.sim.meeting.cluster_met` of the slots in ``need`` (their
+        contact graphs are disjoint blocks of one graph).
+
+        Necessary conditions, exact and cheap, settle most trials before any component
+        labelling.  First the radial gaps: a contact changes the distance to the leader
+        by less than ``contact`` (triangle inequality), so a group whose members' sorted
+        distances to their leader (from 0, the leader's own) jump by ``contact`` or more
+        is not connected (the test keeps 1e-9 m against rounding: it only rejects groups
+        that are certainly apart).  Then, on the contact pairs: every counted robot
+        touches some robot of its group, and each group has at least ``size - 1``
+        contacts (a spanning tree's edges).  The rest get their components.
+        """
         from scipy.sparse import coo_matrix
         from scipy.sparse.csgraph import connected_components
 
-        pi, pj, pt = cpairs
+        self._c2 = c2
+        nb = need.size
+        rows = np.flatnonzero(need)
+        g = self._croot.reshape(nb, -1)[rows].ravel()
+        d = dl[rows].ravel()
+        order = np.lexsort((d, g))
+        g, d = g[order], d[order]
+        first = np.ones(g.size, dtype=bool)
+        first[1:] = g[1:] != g[:-1]
+        prev = np.empty_like(d)
+        prev[0] = 0.0
+        prev[1:] = d[:-1]
+        prev[first] = 0.0
+        apart = (d - prev) >= contact + 1e-9
+        if apart.any():
+            need = need.copy()
+            need[np.unique(g[apart] // self._n)] = False
+            if not need.any():
+                return need
+        pi, pj, pg, pt = self._near_pairs(k, step_len)
+        _, _, _, leads, need_edges = self._cpairs
         sel = need[pt]
         i, j = pi[sel], pj[sel]
+        q = self._q
         x = q[:, 0]
         y = q[:, 1]
         dx = x.take(i) - x.take(j)
@@ -346,51 +456,53 @@ class BatchSimulation:
         keep = dx * dx + dy * dy < c2
         i, j = i[keep], j[keep]
         m = q.shape[0]
-        graph = coo_matrix((np.ones(i.size, dtype=np.int8), (i, j)), shape=(m, m))
-        lab = connected_components(graph, directed=False)[1]
-        nb = need.size
-        same = (lab.take(cidx) == lab.take(croot)).reshape(nb, -1).all(axis=1)
-        return same[need]
-
-    def _freeze(self, b, k, q, parent, path, n, stopped) -> None:
-        lo, hi = b * n, (b + 1) * n
-        self._end[b] = k
-        self._stopped[b] = stopped
-        self._final_q[b] = q[lo:hi].copy()
-        p = parent[lo:hi]
-        self._final_parent[b] = np.where(p >= 0, p - lo, -1).astype(np.intp)
-        self._final_path[b] = path[lo:hi].copy()
+        cidx, croot = self._cidx, self._croot
+        deg = np.bincount(i, minlength=m) + np.bincount(j, minlength=m)
+        ok = (deg.take(cidx) > 0).reshape(nb, -1).all(axis=1)
+        edges = np.bincount(pg[sel][keep], minlength=m)
+        ok &= (edges.take(leads) >= need_edges).all(axis=1)
+        ok &= need
+        if ok.any():
+            graph = coo_matrix((np.ones(i.size, dtype=np.int8), (i, j)), shape=(m, m))
+            lab = connected_components(graph, directed=False)[1]
+            ok &= (lab.take(cidx) == lab.take(croot)).reshape(nb, -1).all(axis=1)
+        return ok
 
     # ------------------------------------------------------------- the trials --
+    def _handovers(self, b: int, k: int) -> list:
+        if getattr(self, "_split", None) is None:
+            self._split = _split_handovers(self._hand, len(self.sims))
+        return [h for h in self._split[b] if h[0] <= k]
+
     def _write_back(self, b: int, sim: Simulation) -> None:
         """Give trial ``b``'s own engine its state and log at its own end."""
         n = self._n
-        lo, hi = b * n, (b + 1) * n
         k = int(self._end[b])
         log = sim.log
         traj = log.trajectory
-        for ci, chunk in enumerate(self._chunks):
-            a = ci * _CHUNK
-            if a > k:
+        nxt = [e[0] for e in self._epochs[1:]] + [k + 1]
+        for (k0, ids, chunks), k1 in zip(self._epochs, nxt):
+            if k0 > k:
                 break
-            e = min(a + _CHUNK, k + 1)
-            s = max(a, 1)
-            if s < e:
-                traj[s:e] = chunk[s - a:e - a, lo:hi]
-        log.lyapunov[1:k + 1] = self._lyap[b, 1:k + 1]
-        log.max_distance_to_leader[1:k + 1] = self._dmaxs[b, 1:k + 1]
-        log.path_length[:] = self._final_path[b]
-        hands = []
-        for kk, r, o, nw in self._hand:
-            if kk > k:
+            slot = np.flatnonzero(ids == b)
+            if not slot.size:
                 break
-            m = (r >= lo) & (r < hi)
-            if m.any():
-                hands.append((kk, r[m] - lo, o[m] - lo, nw[m] - lo))
-        log.handovers = hands
+            lo = int(slot[0]) * n
+            top = min(k1, k + 1)  # steps k0 .. top - 1 of this epoch
+            for ci, chunk in enumerate(chunks):
+                a = k0 + ci * _CHUNK
+                s_ = max(a, 1)
+                e = min(a + _CHUNK, top)
+                if s_ < e:
+                    traj[s_:e] = chunk[s_ - a:e - a, lo:lo + n]
+        log.lyapunov[1:k + 1] = self._lyap[1:k + 1, b]
+        log.max_distance_to_leader[1:k + 1] = self._dmaxs[1:k + 1, b]
+        st = self._state
+        log.path_length[:] = st["path"][b]
+        log.handovers = self._handovers(b, k)
         sim.k = k
-        sim.q = self._final_q[b]
-        sim.parent = self._final_parent[b]
+        sim.q = st["q"][b]
+        sim.parent = st["parent"][b]
         sim.dynamics.reset(sim.q)
         stopped = bool(self._stopped[b])
         sim.terminated = stopped
@@ -399,6 +511,34 @@ class BatchSimulation:
         kmp, kmr = int(self._kmp[b]), int(self._kmr[b])
         sim._k_meet_paper = kmp if kmp >= 0 else None
         sim._k_meet_real = kmr if kmr >= 0 else None
+
+
+def _split_handovers(hand, nb: int):
+    """Per trial, its hand-over log entries ``(k, robots, old, new)`` (local ids), from
+    the batch's entries: one sort, not a scan per trial."""
+    if not hand:
+        return [[] for _ in range(nb)]
+    ks = np.concatenate([np.full(h[1].size, h[0], dtype=np.int64) for h in hand])
+    t = np.concatenate([h[1] for h in hand])
+    r = np.concatenate([h[2] for h in hand])
+    o = np.concatenate([h[3] for h in hand])
+    w = np.concatenate([h[4] for h in hand])
+    order = np.argsort(t, kind="stable")  # by trial, then step, then robot (as logged)
+    ks, r, o, w, t = ks[order], r[order], o[order], w[order], t[order]
+    tb = np.searchsorted(t, np.arange(nb + 1))
+    out = []
+    for b in range(nb):
+        lo, hi = tb[b], tb[b + 1]
+        if lo == hi:
+            out.append([])
+            continue
+        kb = ks[lo:hi]
+        cut = np.flatnonzero(np.diff(kb)) + 1
+        starts = np.concatenate([[0], cut]).tolist()
+        ends = np.concatenate([cut, [hi - lo]]).tolist()
+        rb, ob, wb = r[lo:hi], o[lo:hi], w[lo:hi]
+        out.append([(int(kb[a]), rb[a:e], ob[a:e], wb[a:e]) for a, e in zip(starts, ends)])
+    return out
 
 
 def run_batched(sims, progress=None, configs=None, seeds=None) -> list:
