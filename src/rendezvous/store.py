@@ -295,6 +295,9 @@ class TrajectoryRecorder:
     def write(self, k: int, q: np.ndarray) -> None:
         """Step ``k``'s positions ``q`` ``(N, 2)``: kept when ``k % every == 0``; the
         figures of every step measured (on the real positions of a model with headings)."""
+        if self.steps is not None:
+            raise RuntimeError("the trajectory record was closed (Simulation.finish()); "
+                               "call reset() to run again")
         xy = q if self._dyn is None else self._dyn.positions
         if self.measure_pairs:
             from .metrics import min_pair_distance
