@@ -317,3 +317,35 @@ def test_a_streamed_run_never_holds_its_trajectory(monkeypatch, tmp_path):
     traj_bytes = (steps["disk"] + 1) * 60 * 2 * 8
     assert peaks["memory"] > traj_bytes
     assert peaks["disk"] < traj_bytes / 4, (peaks, traj_bytes)
+
+
+def test_a_disk_too_small_for_the_largest_trajectory_is_refused(monkeypatch, tmp_path):
+    import shutil
+    from collections import namedtuple
+
+    usage = namedtuple("usage", "total used free")
+    monkeypatch.setattr(shutil, "disk_usage", lambda p: usage(10**6, 0, 10**5))
+    with pytest.raises(ScenarioError, match="output.store: disk may write .* GiB free"):
+        rv.run(_scenario("scenario2_m3", **{"output.store": "disk"}), seed=0, out=tmp_path)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_engine_checks_every_and_a_closed_record(tmp_path):
+    st = rv.setup("scenario2_m3", seed=0)
+    sim = st.simulation()
+    for bad in (0, 1.5, True):
+        with pytest.raises(ValueError, match="every must be a positive integer"):
+            type(sim)(st.positions, st.forest, st.make_controller(), dt=0.033, max_speed=0.1,
+                      sensing_range=0.8, merge_radius=0.1, k_max=10, every=bad)
+    sim = type(sim)(st.positions, st.forest, st.make_controller(), dt=0.033, max_speed=0.1,
+                    sensing_range=0.8, merge_radius=0.1, k_max=10, every=3, store=tmp_path)
+    for _ in range(4):
+        sim.step()
+    sim.finish()
+    assert sim.log.trajectory_steps.tolist() == [0, 3, 4]
+    with pytest.raises(RuntimeError, match="record was closed"):
+        sim.step()
+    sim.reset()  # a new record: the run goes again from step 0
+    r = sim.run()
+    assert r.trajectory_steps.tolist() == kept_steps(10, 3).tolist()
+    assert np.array_equal(np.load(tmp_path / "trajectory.npy"), r.trajectory)
