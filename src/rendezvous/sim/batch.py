@@ -430,18 +430,21 @@ class BatchSimulation:
         rows = np.flatnonzero(need)
         g = self._croot.reshape(nb, -1)[rows].ravel()
         d = dl[rows].ravel()
-        order = np.lexsort((d, g))
-        g, d = g[order], d[order]
-        first = np.ones(g.size, dtype=bool)
-        first[1:] = g[1:] != g[:-1]
-        prev = np.empty_like(d)
-        prev[0] = 0.0
-        prev[1:] = d[:-1]
-        prev[first] = 0.0
-        apart = (d - prev) >= contact + 1e-9
+        # one sort of g W + d (W a power of two above every distance: g W is exact, and
+        # d keeps a precision far finer than the margin) orders by group, then distance
+        w = 2.0 ** np.ceil(np.log2(float(d.max()) + 2.0))
+        key = np.sort(g * w + d)
+        gs = np.floor(key / w)
+        gap = np.empty_like(key)
+        gap[0] = key[0] - gs[0] * w
+        gap[1:] = np.diff(key)
+        first = np.ones(key.size, dtype=bool)
+        first[1:] = gs[1:] != gs[:-1]
+        gap[first] = key[first] - gs[first] * w
+        apart = gap >= contact + 1e-9
         if apart.any():
             need = need.copy()
-            need[np.unique(g[apart] // self._n)] = False
+            need[np.unique(gs[apart].astype(np.intp) // self._n)] = False
             if not need.any():
                 return need
         pi, pj, pg, pt = self._near_pairs(k, step_len)

@@ -66,6 +66,8 @@ def _local(tasks, jobs, on_done):
 
     # fork is cheap and safe here: workers only run pure trial functions
     ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
+    if ctx is not None:
+        _preload()  # forked workers inherit the modules instead of importing them each
     pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_worker_init,
                                initargs=(os.getpid(),))
     futures = [pool.submit(run_task, t) for t in tasks]
@@ -80,6 +82,22 @@ def _local(tasks, jobs, on_done):
         _terminate_workers(pool)
         raise
     pool.shutdown(wait=True)
+
+
+#: what a trial imports (lazily, inside functions): imported once before forking
+_TRIAL_MODULES = ("rendezvous.api", "rendezvous.sim.batch", "rendezvous.results",
+                  "rendezvous.metrics", "rendezvous.distributed", "rendezvous.leaders",
+                  "scipy.sparse.csgraph", "scipy.spatial")
+
+
+def _preload() -> None:
+    import importlib
+
+    for name in _TRIAL_MODULES:
+        try:
+            importlib.import_module(name)
+        except ImportError:  # pragma: no cover - an optional part missing
+            pass
 
 
 def _terminate_workers(pool) -> None:

@@ -1,0 +1,106 @@
+"""Benchmark of batched trials (issue 12 item 1): ``rendezvous sweep --batch auto`` against
+``--batch off`` in the same run.
+
+Run from the repository root::
+
+    python benchmarks/bench_batch.py                 # both sweeps below, --jobs 2
+    python benchmarks/bench_batch.py --quick         # 200 + 20 trials (a smoke run)
+    nice -n 10 python benchmarks/bench_batch.py      # on a shared machine
+
+The sweeps (figures off, each in a fresh folder, through the command line so that the
+wall time includes starting Python, the process pool and writing every file):
+
+* 1,000 ``scenario2_m3`` trials, ``--jobs 2`` (target: <= 5 s wall batched);
+* 50 ``scenario5`` trials, ``--jobs 2`` (target: <= 3 s wall batched).
+
+For each it prints the wall time and the CPU seconds of the sweep's processes with
+``--batch auto`` and with ``--batch off``, the speed-up, and checks that the two folders
+hold the same trial records (every field but ``wall_time``).  The machine's CPU model,
+cores and load average before and after are printed too: other work on the machine slows
+every figure.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+QUICK = "--quick" in sys.argv
+CASES = [("scenario2_m3", 200 if QUICK else 1000, 5.0), ("scenario5", 20 if QUICK else 50, 3.0)]
+JOBS = 2
+
+
+def machine() -> str:
+    model = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{model}, {os.cpu_count()} logical CPUs"
+
+
+def load() -> str:
+    return " ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def sweep(scenario: str, trials: int, batch: str, out: Path) -> tuple[float, float]:
+    """Wall seconds and CPU seconds (the sweep and its workers) of one CLI sweep."""
+    cmd = [sys.executable, "-m", "rendezvous", "sweep", scenario, "--trials", str(trials),
+           "--jobs", str(JOBS), "--batch", batch, "--no-figures", "--no-progress",
+           "--out", str(out)]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu
+
+
+def records(folder: Path) -> dict:
+    out = {}
+    for p in sorted((folder / "trials").glob("*.json")):
+        rec = json.loads(p.read_text())
+        rec.pop("wall_time", None)
+        out[p.name] = rec
+    return out
+
+
+def main() -> None:
+    print(f"machine: {machine()}; load average before: {load()}")
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for scenario, trials, target in CASES:
+            res = {}
+            for batch in ("auto", "off"):
+                out = Path(tmp) / f"{scenario}-{batch}"
+                res[batch] = sweep(scenario, trials, batch, out)
+                print(f"  {scenario} x {trials} --batch {batch}: {res[batch][0]:.2f} s wall, "
+                      f"{res[batch][1]:.2f} s CPU (load {load()})", flush=True)
+            same = records(Path(tmp) / f"{scenario}-auto") == records(Path(tmp) / f"{scenario}-off")
+            if not same:
+                raise SystemExit(f"{scenario}: batched and unbatched trial records differ")
+            rows.append((scenario, trials, target, res["auto"], res["off"]))
+    print(f"load average after: {load()}")
+    print()
+    print(f"| sweep (--jobs {JOBS}) | --batch auto | --batch off | speed-up | target |")
+    print("|---|---|---|---|---|")
+    for scenario, trials, target, on, off in rows:
+        print(f"| {trials} `{scenario}` trials | {on[0]:.2f} s wall ({on[1]:.1f} s CPU) | "
+              f"{off[0]:.2f} s wall ({off[1]:.1f} s CPU) | {off[0] / on[0]:.1f}x | "
+              f"<= {target:g} s {'met' if on[0] <= target else 'missed'} |")
+    print("trial records identical with and without batching: yes")
+
+
+if __name__ == "__main__":
+    main()
