@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from rendezvous.agent import AgentParams, RobotAgent, Sensing
-from rendezvous.agent.messages import (BROADCAST, EdgeDelta, HandOver, Heartbeat, Status,
-                                       decode, encode, size_of)
+from rendezvous.agent.messages import (BROADCAST, EdgeDelta, HandOver, Membership, Status,
+                                       Topology, decode, encode, size_of)
 from rendezvous.agent.runtime import agent_simulation, run_agents
 from rendezvous.api import setup
 from rendezvous.distributed import build_global_graph
@@ -18,7 +18,8 @@ from rendezvous.errors import ScenarioError
     (EdgeDelta(3, BROADCAST, 0, ()), 17),
     (Status(1, 4, 12, 0, Status.CHILDREN_WITHIN_SSR), 18),
     (HandOver(5, 2, 40, 2, 0), 21),
-    (Heartbeat(9, BROADCAST, 7), 13),
+    (Membership(9, BROADCAST, 7, 4, 12), 21),
+    (Topology(9, BROADCAST, 26, Topology.LINK_DOWN, 3, 15), 22),
 ])
 def test_messages_round_trip_with_documented_sizes(msg, size):
     data = encode(msg)
@@ -78,7 +79,9 @@ def _agent(i, parent, grandparent, children=()):
     p = AgentParams(n_robots=4, safe_range=0.4, gain=1.0, mode="proportional", dt=0.033,
                     max_speed=0.1, handover_radius=0.1)
     a = RobotAgent(i, p, leader_rule=None)
-    a.parent, a.grandparent, a.children = parent, grandparent, set(children)
+    a.parent, a.children = parent, set(children)
+    if parent >= 0:
+        a.parent_of[parent] = grandparent
     return a
 
 
@@ -95,17 +98,22 @@ def test_handover_within_eps_to_the_grandparent_and_notices():
     v, out = a.control(5)
     np.testing.assert_allclose(v, [-0.05, 0.0])  # Eq. 4 toward the parent
     assert a.parent == 0
-    assert {m.to for m in out} == {1, 0}
-    assert all(isinstance(m, HandOver) and (m.old_parent, m.new_parent) == (1, 0) for m in out)
+    ho = [m for m in out if isinstance(m, HandOver)]
+    assert {m.to for m in ho} == {1, 0}
+    assert all((m.old_parent, m.new_parent) == (1, 0) for m in ho)
+    # its status, to every robot: its parent in T(6)
+    st = [m for m in out if isinstance(m, Status)]
+    assert len(st) == 1 and st[0].to == BROADCAST and st[0].parent == 0 and st[0].step == 5
     # the old parent drops the child, the new one adopts it
     p1, p0 = _agent(1, 0, -1, children=[2]), _agent(0, -1, -1, children=[1])
     p1.receive(out)
     p0.receive(out)
     assert p1.children == set() and p0.children == {1, 2}
-    # the new parent's status gives the child its new grandparent
-    _sense(p0, 6, pos, 0)
-    a.receive(p0.status(6))
-    assert a.grandparent == -1
+    # the new parent's status (a root: parent -1) is the child's new grandparent
+    _sense(p0, 5, pos, 0)
+    _, out0 = p0.control(5)
+    a.receive(out0)
+    assert a.grandparent == -1 and a.last_heard[0] == 5
 
 
 def test_no_handover_past_a_root_and_blocking():
@@ -113,13 +121,18 @@ def test_no_handover_past_a_root_and_blocking():
     a = _agent(1, parent=0, grandparent=-1)
     _sense(a, 1, pos, 1)
     v, out = a.control(1)
-    assert out == [] and a.parent == 0 and v[0] < 0  # R9: never past a root
+    assert [type(m) for m in out] == [Status] and a.parent == 0 and v[0] < 0  # R9
     b = _agent(1, parent=0, grandparent=-1, children=[2])  # child 0.55 > SSR away
     _sense(b, 1, pos, 1)
     v, out = b.control(1)
-    assert np.all(v == 0) and out == []  # R8: blocked
-    st = b.status(1)
-    assert [m.to for m in st] == [2] and st[0].flags == 0 and st[0].parent == 0
+    assert np.all(v == 0) and [type(m) for m in out] == [Status]  # R8: blocked
+    assert out[0].flags == 0 and out[0].parent == 0
+    # an unknown grandparent (its parent's status not heard): no hand-over
+    c = _agent(2, parent=1, grandparent=0)
+    del c.parent_of[1]
+    _sense(c, 5, np.array([[0.0, 0.0], [0.3, 0.0], [0.35, 0.0]]), 2)
+    _, out = c.control(5)
+    assert c.parent == 1 and [type(m) for m in out] == [Status]
 
 
 def test_runtime_deterministic_and_counts():
@@ -128,16 +141,46 @@ def test_runtime_deterministic_and_counts():
     np.testing.assert_array_equal(r1.trajectory, r2.trajectory)
     assert s1["messages"] == s2["messages"] and s1["bytes"] == s2["bytes"]
     k, n = r1.steps, 10
-    assert s1["messages"]["Heartbeat"] == n * k
-    assert s1["bytes"]["Heartbeat"] == 13 * n * k
+    assert s1["messages"]["Status"] == n * k  # one per robot per step (the heartbeat)
+    assert s1["bytes"]["Status"] == 18 * n * k
     assert s1["messages"]["HandOver"] % 2 == 0
+    assert set(s1["messages"]) == {"EdgeDelta", "Status", "HandOver"}
 
 
-@pytest.mark.parametrize("name,what", [("scenario3", "events"), ("scenario4_t1", "events")])
-def test_runtime_refuses_what_it_does_not_implement(name, what):
-    s = setup(name, 0)
+def _with(name, **changes):
+    from rendezvous.scenarios import load_scenario
+
+    d = load_scenario(name).resolved()
+    d.update(changes)
+    return d
+
+
+@pytest.mark.parametrize("scenario,what", [
+    ("scenario4_t1", "herding_start events"),
+    (_with("scenario3", faults={"leader_policy": "elect"}), "leader faults"),
+    (_with("scenario1_n10", controller={"name": "consensus"}), "hierarchical"),
+])
+def test_runtime_refuses_what_it_does_not_implement(scenario, what):
+    s = setup(scenario, 0)
     with pytest.raises(ScenarioError, match=what):
         agent_simulation(s)
+
+
+def test_scenario3_faulty_robots_announce_and_stop():
+    """Scenario 3: the faulty robots' last messages are their notices; the world moves
+    them (a wanderer, R16) or holds them (R17); the reconnected one is back in its group."""
+    r, st = run_agents("scenario3", 0)
+    assert st["messages"]["Topology"] == 5  # 2 + 2 faults, 1 reconnection
+    assert [k for k, _ in st["regenerations"]] == [26, 51, 101]
+    s = setup("scenario3", 0)
+    ev = {e.kind: [] for e in s.events.events}
+    for e in s.events.events:
+        ev[e.kind].append(e.robot)
+    back = ev["reconnect"][0]
+    for u in ev["comm_fault"]:
+        if u != back:  # held still from its fault on
+            np.testing.assert_array_equal(r.trajectory[25, u], r.trajectory[-1, u])
+    assert int(r.final_root[back]) in set(int(x) for x in r.leaders)
 
 
 def kill_victim(name, seed, step):
@@ -201,7 +244,7 @@ def _cli(*args):
 
 
 @pytest.mark.parametrize("args,text", [
-    (["ros2", "scenario1_n10", "--realtime", "30"], "--realtime is not implemented"),
+    (["ros2", "scenario1_n10", "--realtime", "0"], "rate in Hz > 0"),
     (["ros2", "scenario1_n10", "--lockstep", "--realtime", "30"], "either --lockstep"),
     (["ros2", "scenario1_n10", "--kill", "3"], "ROBOT@STEP"),
     (["ros2", "scenario1_n10", "--heartbeat-timeout", "0"], "at least 1 step"),

@@ -2,9 +2,10 @@
 
 Each test runs ``rendezvous ros2`` in a private network namespace with only loopback
 (``unshare -n``, ``ip link set lo up``), discovery on this host
-(``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) and a fixed ``ROS_DOMAIN_ID``.  They need the
-``ros`` extra and root (for ``unshare``), and run when ``RENDEZVOUS_ROS2_TESTS=1`` (they
-are skipped without it; with it, a missing extra or root fails).
+(``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) and a fixed ``ROS_DOMAIN_ID`` per test.
+They need the ``ros`` extra and root (for ``unshare``).  Without rclpy (or root) they
+are skipped, except under CI (the environment variable ``CI`` set, as ``.ci/run``
+does): there a missing extra, root or ``unshare`` is a failure, never a skip.
 """
 
 import json
@@ -18,18 +19,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-# minutes of 10-31 processes on a 2-core machine: opt in (.ci/run sets it); once asked
-# for, a missing extra, root or unshare is a failure, never a skip
-if os.environ.get("RENDEZVOUS_ROS2_TESTS") != "1":
-    pytest.skip("the ROS 2 tests run with RENDEZVOUS_ROS2_TESTS=1", allow_module_level=True)
+_CI = bool(os.environ.get("CI"))
 try:
     import rclpy  # noqa: F401
 except ImportError:
-    pytest.fail("RENDEZVOUS_ROS2_TESTS=1 but rclpy is missing: pip install '.[ros]'",
-                pytrace=False)
+    if _CI:
+        pytest.fail("CI is set but rclpy is missing: pip install '.[test,ros]'", pytrace=False)
+    pytest.skip("the ROS 2 tests need the 'ros' extra (rclpy)", allow_module_level=True)
 if os.geteuid() != 0 or shutil.which("unshare") is None or shutil.which("ip") is None:
-    pytest.fail("the ROS 2 tests need root, unshare and ip (a private network namespace)",
-                pytrace=False)
+    if _CI:
+        pytest.fail("the ROS 2 tests need root, unshare and ip (a private network namespace)",
+                    pytrace=False)
+    pytest.skip("the ROS 2 tests need root, unshare and ip", allow_module_level=True)
 
 from rendezvous.agent.runtime import run_agents  # noqa: E402
 from rendezvous.api import run  # noqa: E402
@@ -116,9 +117,32 @@ def test_sigkill_one_robot_the_others_meet(tmp_path, name, domain):
         assert lead in leaders
         assert np.linalg.norm(r.final_positions[i] - r.final_positions[lead]) <= 0.1 + 1e-12
     # the same run as the in-process runtime's with the same fault
-    inproc, _ = run_agents(name, 0, kill={victim: step}, heartbeat_timeout=3)
+    inproc, ist = run_agents(name, 0, kill={victim: step}, heartbeat_timeout=3)
     np.testing.assert_allclose(r.trajectory, inproc.trajectory, rtol=0, atol=1e-12)
+    assert st["messages"] == ist["messages"]
     assert not robot_pids(domain)
+
+
+def test_realtime_robots_meet_and_late_commands_are_counted(tmp_path):
+    out = tmp_path / "r"
+    p = ros2_cli(["scenario1_n10", "--realtime", "30", "--json", "--heartbeat-timeout", "60",
+                  "--out", str(out)], 45)
+    assert p.returncode == 0, p.stderr
+    d = json.loads(p.stdout)
+    st = d["ros2"]
+    assert st["mode"] == "realtime" and st["rate_hz"] == 30
+    assert isinstance(st["late_commands"], int) and st["late_commands"] >= 0
+    assert 0 <= st["late_fraction"] <= 1
+    # the robots still meet: every non-leader within eps of its leader (Eq. 15)
+    assert d["k_stop"] is not None
+    r = RunResult.load(out)
+    for i in range(r.final_positions.shape[0]):
+        lead = int(r.final_root[i])
+        assert lead in {int(x) for x in r.leaders}
+        assert np.linalg.norm(r.final_positions[i] - r.final_positions[lead]) <= 0.1 + 1e-12
+    # the wall clock paced the run: at least k / 30 s
+    assert st["end_to_end_s"] - st["startup_s"] >= 0.95 * r.steps / 30
+    assert not robot_pids(45)
 
 
 def test_robot_crash_stops_every_process():

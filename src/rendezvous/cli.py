@@ -565,7 +565,7 @@ def ros2(
     scenario: str = typer.Argument(..., help="Scenario YAML file or preset name (Algorithm 2, no events)."),
     seed: Optional[int] = typer.Option(None, "--seed", "-s", help="Override the scenario's seed."),
     lockstep: bool = typer.Option(False, "--lockstep", help="The world advances step k once it has every command of step k (the default)."),
-    realtime: Optional[float] = typer.Option(None, "--realtime", help="Run the world on the wall clock at HZ (not implemented yet)."),
+    realtime: Optional[float] = typer.Option(None, "--realtime", help="Run the world on the wall clock at HZ: a late command is held (the robot keeps its last one) and counted."),
     out_dir: Optional[Path] = typer.Option(None, "--out", "-o", help="Write the run's folder (as `rendezvous run --out`) and ros2.json."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout: `rendezvous run`'s keys plus 'ros2'."),
     kill: Optional[list[str]] = typer.Option(None, "--kill", help="ROBOT@STEP: SIGKILL that robot's process at the start of STEP (a fault test); repeatable."),
@@ -579,7 +579,8 @@ def ros2(
         if realtime is not None:
             if lockstep:
                 raise RendezvousError("give either --lockstep or --realtime HZ, not both")
-            raise RendezvousError("--realtime is not implemented yet: use --lockstep")
+            if not realtime > 0:
+                raise RendezvousError(f"--realtime needs a rate in Hz > 0, got {realtime}")
         if heartbeat_timeout < 1:
             raise RendezvousError(f"--heartbeat-timeout must be at least 1 step, got {heartbeat_timeout}")
         kills = _parse_kill(kill)
@@ -588,7 +589,7 @@ def ros2(
         staged = staged_output_dir(out_dir, "run") if out_dir is not None else contextlib.nullcontext()
         with staged as tmp:
             try:
-                result, stats = run_ros2(scenario, seed, kill=kills,
+                result, stats = run_ros2(scenario, seed, kill=kills, realtime=realtime,
                                          heartbeat_timeout=heartbeat_timeout, domain_id=domain_id)
             except KeyboardInterrupt:  # every robot process is stopped by then
                 err.print("interrupted: every robot process stopped", highlight=False)
@@ -602,7 +603,8 @@ def ros2(
             sys.stdout.write(json.dumps(d) + "\n")
         else:
             out.print(_summary_table(result))
-            out.print(f"{result.steps} steps over ROS 2 (lockstep, {result.final_positions.shape[0]} robot "
+            mode = "lockstep" if realtime is None else f"realtime {realtime:g} Hz, {stats['late_commands']} late commands"
+            out.print(f"{result.steps} steps over ROS 2 ({mode}, {result.final_positions.shape[0]} robot "
                       f"processes) in {stats['end_to_end_s']:.1f} s; "
                       f"{stats['messages_per_robot_step']:.2f} records and "
                       f"{stats['bytes_per_robot_step']:.0f} bytes per robot per step; "

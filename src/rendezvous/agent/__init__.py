@@ -9,7 +9,7 @@ simulated clock, the reference) and :mod:`~rendezvous.agent.ros2` the ROS 2 tran
 """
 
 from .agent import AgentParams, RobotAgent, Sensing
-from .messages import BROADCAST, EdgeDelta, HandOver, Heartbeat, Status
+from .messages import BROADCAST, EdgeDelta, HandOver, Membership, Status, Topology
 
-__all__ = ["AgentParams", "RobotAgent", "Sensing", "BROADCAST", "EdgeDelta", "HandOver",
-           "Heartbeat", "Status"]
+__all__ = ["AgentParams", "RobotAgent", "Sensing", "BROADCAST", "EdgeDelta", "HandOver", "Membership", "Topology",
+           "Status"]

@@ -2,8 +2,9 @@
 R11) and Algorithm 2 from its own sensing and the messages it receives.
 
 A :class:`RobotAgent` holds only what one robot knows: its id, its Algorithm 1 edge
-list, the leader set, its parent, its grandparent (learnt from its parent's
-:class:`~rendezvous.agent.messages.Status`), its children (from the forest it computed and
+list, the leader set, its parent, the others' parents as they last announced them (its
+grandparent ``p(p(u))`` is its parent's, from the :class:`~rendezvous.agent.messages.Status`
+every robot sends each step), its children (from the forest it computed and
 the :class:`~rendezvous.agent.messages.HandOver` notices it receives) and its role
 (leader / root).  It never sees world coordinates: its input is a :class:`Sensing`
 record, the relative positions of the robots it senses in its own frame, and messages.
@@ -32,7 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .messages import BROADCAST, EdgeDelta, HandOver, Heartbeat, Status
+from .messages import BROADCAST, EdgeDelta, HandOver, Membership, Status, Topology
 
 __all__ = ["Sensing", "AgentParams", "RobotAgent"]
 
@@ -98,11 +99,19 @@ class RobotAgent:
         ``leader_rule(graph) -> leaders``: the scenario's leader rule applied to a graph
         (every agent applies it to the graph it learnt).
 
-    The life of an agent: :meth:`sense` each step; Algorithm 1 by :meth:`start_algorithm1`
-    then :meth:`algorithm1_round` until :attr:`a1_done`, after which it knows its place in
-    the forest; then each step :meth:`receive` (hand-over notices), :meth:`status`
-    (messages to its children), :meth:`receive` (its parent's status) and :meth:`control`
-    (velocity and hand-over notices).
+    The life of an agent, each step ``k``: :meth:`receive` (the hand-over notices and the
+    statuses sent at the end of step ``k - 1``), :meth:`sense`, :meth:`check_faults`;
+    when needed (step 1, a fault, a scheduled topology change) Algorithm 1 by
+    :meth:`start_algorithm1` then :meth:`algorithm1_round` until :attr:`a1_done`, after
+    which it knows its place in the forest; then :meth:`control` (the velocity, its
+    hand-over notices and its status, which is also its heartbeat).
+
+    A scheduled topology change (Scenario 3, R15-R18): the robot whose event it is sends
+    a :class:`~rendezvous.agent.messages.Topology` notice (:meth:`own_event`: it
+    leaves, rejoins, or a link of its fails or recovers); every robot in the graph sends
+    its :class:`~rendezvous.agent.messages.Membership` (:meth:`membership`); after
+    Algorithm 1 each agent regenerates the affected trees from what it learnt with
+    :func:`rendezvous.grouping.regenerate_groups` (:meth:`begin_regeneration`).
     """
 
     robot_id: int
@@ -112,7 +121,7 @@ class RobotAgent:
     edges: dict = field(default_factory=dict)  # Algorithm 1 list: (a, b) -> w, a < b
     leaders: np.ndarray | None = None
     parent: int = -1
-    grandparent: int = -1
+    parent_of: dict = field(default_factory=dict)  # robot -> its parent, as last announced
     root: int = -1
     children: set = field(default_factory=set)
     is_leader: bool = False
@@ -123,8 +132,19 @@ class RobotAgent:
     faulty: set = field(default_factory=set)  # robots this agent treats as faulty
     joined: int = 0  # the step before this agent's first Algorithm 1
     rebuilds: int = 0  # forests rebuilt after a fault
+    left: set = field(default_factory=set)  # robots that announced leaving the graph
+    home_root: int = -1  # this robot's group when it left the graph (R17)
     sensing: Sensing | None = None
-    _pending: list = field(default_factory=list)  # records learnt, to send next round
+    # a scheduled topology change in progress: memberships and notices received
+    _regen: bool = False
+    _members: dict = field(default_factory=dict)
+    _notices: list = field(default_factory=list)
+
+    @property
+    def grandparent(self) -> int:
+        """``p(p(u))`` as this robot knows it: its parent's last announced parent (-2:
+        not known)."""
+        return -1 if self.parent < 0 else int(self.parent_of.get(self.parent, -2))
 
     # ------------------------------------------------------------------ sensing --
     def sense(self, sensing: Sensing) -> None:
@@ -197,29 +217,93 @@ class RobotAgent:
         return _csr_from_edges(n, e, w)
 
     def _place_in_forest(self) -> None:
-        """Leaders, groups (Eq. 2-3) and trees (R11) from the learnt graph; keep only this
-        robot's own place: parent, grandparent, children, root, role."""
-        from ..grouping import build_forest
+        """Leaders, groups (Eq. 2-3) and trees (R11) from the learnt graph; keep this
+        robot's own place (parent, children, root, role) and the parents it computed for
+        the others (their last known parents, for ``p(p(u))``)."""
+        from ..grouping import build_forest, regenerate_groups
 
         graph = self.learnt_graph()
-        if self.leaders is None:
+        me = self.robot_id
+        if self._regen:  # a scheduled topology change: regenerate the affected trees
+            n = self.params.n_robots
+            root = np.full(n, -1, dtype=np.intp)
+            parent = np.full(n, -1, dtype=np.intp)
+            active = np.zeros(n, dtype=bool)
+            for j, (r, p) in self._members.items():
+                root[j], parent[j], active[j] = r, p, True
+            forest, _ = regenerate_groups(graph, self.leaders, root, parent, active,
+                                          self._affected())
+            self._regen = False
+            self._members = {}
+            self._notices = []
+        elif self.leaders is None:
             leaders = np.asarray(self.leader_rule(graph), dtype=np.intp)
+            forest = build_forest(graph, leaders, require_connected=False)
         else:  # after a fault: the same leaders, less the faulty ones (R12)
             leaders = np.array([d for d in self.leaders if d not in self.faulty], dtype=np.intp)
             self.rebuilds += 1
-        forest = build_forest(graph, leaders, require_connected=False)
-        me = self.robot_id
-        self.leaders = forest.leaders.copy()
+            forest = build_forest(graph, leaders, require_connected=False)
+        self.leaders = np.asarray(forest.leaders, dtype=np.intp).copy()
         self.parent = int(forest.parent[me])
-        self.grandparent = int(forest.parent[self.parent]) if self.parent >= 0 else -1
+        self.parent_of = {j: int(p) for j, p in enumerate(forest.parent.tolist())}
         self.root = int(forest.root[me])
         self.children = {int(c) for c in np.flatnonzero(forest.parent == me)}
-        self.is_leader = bool(np.any(forest.leaders == me))
+        self.is_leader = bool(np.any(self.leaders == me))
+
+    # ---------------------------------------------------- scheduled topology events --
+    def own_event(self, k: int, kind: int, other: int = -1) -> Topology:
+        """This robot's own topology event at step ``k`` (the world's doing: a fault of
+        its body or radio, its reconnection, a failed or recovered link): the notice to
+        every robot.  After ``LEAVE`` it is out of the graph (it stops); after ``REJOIN``
+        it is back in the group it left (R17)."""
+        if kind == Topology.LEAVE:
+            self.home_root = self.root
+            note = Topology(self.robot_id, BROADCAST, k, kind, other, self.root)
+            self.parent = self.root = -1
+            self.children = set()
+            return note
+        if kind == Topology.REJOIN:
+            self.root, self.parent, self.children = self.home_root, -1, set()
+            self.left.discard(self.robot_id)
+            self.last_heard = {}
+            self.joined = k - 1
+        note = Topology(self.robot_id, BROADCAST, k, kind, other, self.root)
+        self._notices.append(note)
+        return note
+
+    def begin_regeneration(self) -> None:
+        """A scheduled topology change at this step: the next Algorithm 1 ends with the
+        affected trees regenerated (R12) rather than a new forest."""
+        self._regen = True
+        self._members[self.robot_id] = (self.root, self.parent)
+
+    def membership(self, k: int) -> Membership:
+        """This robot's group and parent before the regeneration, to every robot."""
+        return Membership(self.robot_id, BROADCAST, k, self.root, self.parent)
+
+    def _affected(self) -> set:
+        """The groups whose trees the step's events touched, from the notices: a leaving
+        robot's group, a rejoining robot's group, a link's group when both its ends are
+        in the same one (as :class:`rendezvous.sim.faults.EngineEventState` collects
+        them)."""
+        out = set()
+        links: dict = {}
+        for m in self._notices:
+            if m.kind in (Topology.LEAVE, Topology.REJOIN):
+                if m.root >= 0:
+                    out.add(int(m.root))
+            else:
+                links.setdefault((min(m.sender, m.other), max(m.sender, m.other)), {})[m.sender] = m.root
+        for (a, b), roots in links.items():
+            ra, rb = roots.get(a, -1), roots.get(b, -1)
+            if ra >= 0 and ra == rb:
+                out.add(int(ra))
+        return out
 
     # ----------------------------------------------------------------- messages --
     def receive(self, inbox) -> None:
-        """Hand-over notices (children lists), parents' status (``p(p(u))``) and
-        heartbeats."""
+        """Hand-over notices (children lists), statuses (the others' parents, for
+        ``p(p(u))``, and heartbeats), memberships and topology notices."""
         me = self.robot_id
         for m in inbox:
             if isinstance(m, HandOver):
@@ -228,30 +312,35 @@ class RobotAgent:
                 if m.new_parent == me:
                     self.children.add(m.sender)
             elif isinstance(m, Status):
-                if m.sender == self.parent:
-                    self.grandparent = m.parent
-            elif isinstance(m, Heartbeat):
+                self.parent_of[m.sender] = m.parent
                 self.last_heard[m.sender] = m.step
+            elif isinstance(m, Membership):
+                self._members[m.sender] = (m.root, m.parent)
+            elif isinstance(m, Topology):
+                self._notices.append(m)
+                if m.kind == Topology.LEAVE:
+                    self.left.add(m.sender)
+                elif m.kind == Topology.REJOIN:
+                    self.left.discard(m.sender)
+                    self.last_heard[m.sender] = m.step - 1
 
     def check_faults(self, k: int) -> set:
-        """Robots newly treated as faulty at the start of step ``k``: no heartbeat for
-        ``heartbeat_timeout`` steps (heartbeats reach every robot, so the silence of any
-        robot is seen by all at the same step).  A non-empty answer starts Algorithm 1
+        """Robots newly treated as faulty at the start of step ``k``: no status (the
+        heartbeat) for ``heartbeat_timeout`` steps (statuses reach every robot, so the
+        silence of any robot is seen by all at the same step; a robot that announced
+        leaving the graph is not waited for).  A non-empty answer starts Algorithm 1
         again among the survivors, then the forest is rebuilt from their graph."""
         t = self.params.heartbeat_timeout
         if t is None:
             return set()
         new = set()
         for j in range(self.params.n_robots):
-            if j == self.robot_id or j in self.faulty:
+            if j == self.robot_id or j in self.faulty or j in self.left:
                 continue
             if (k - 1) - self.last_heard.get(j, self.joined) >= t:
                 new.add(j)
         self.faulty |= new
         return new
-
-    def heartbeat(self, k: int) -> Heartbeat:
-        return Heartbeat(self.robot_id, BROADCAST, k)
 
     def blocked(self) -> bool:
         """R8: some child is strictly farther than SSR (measured by this robot)."""
@@ -263,27 +352,26 @@ class RobotAgent:
                 return True
         return False
 
-    def status(self, k: int) -> list[Status]:
-        """One :class:`Status` to each child: this robot's parent in ``T(k)`` (the child's
-        grandparent, R7) and whether all its children are within SSR."""
-        flags = 0 if self.blocked() else Status.CHILDREN_WITHIN_SSR
-        return [Status(self.robot_id, c, k, self.parent, flags) for c in sorted(self.children)]
-
     # ------------------------------------------------------------------ control --
-    def control(self, k: int) -> tuple[np.ndarray, list[HandOver]]:
+    def control(self, k: int) -> tuple[np.ndarray, list]:
         """Algorithm 2 for this robot at step ``k``: the velocity in its own frame
-        (unbounded: the speed bound ``S_m`` is the world's, R2) and the hand-over notices.
+        (unbounded: the speed bound ``S_m`` is the world's, R2) and the records to send:
+        the hand-over notices, if it hands over, and its status (its parent in
+        ``T(k + 1)``, to every robot; also its heartbeat).
 
         The arithmetic is :meth:`rendezvous.controllers.Hierarchical.step`'s for one row.
         """
         p = self.params
+        me = self.robot_id
         if self.parent < 0:  # a root (or an orphan) stands still (R10)
-            return np.zeros(2), []
+            flags = 0 if self.blocked() else Status.CHILDREN_WITHIN_SSR
+            return np.zeros(2), [Status(me, BROADCAST, k, self.parent, flags)]
         rel = self.sensing.lookup(self.parent)
         if rel is None:
             rel = np.array([np.nan, np.nan])
         dist = math.sqrt(rel[0] * rel[0] + rel[1] * rel[1])
         go = not self.blocked()
+        flags = Status.CHILDREN_WITHIN_SSR if go else 0
         if not math.isfinite(dist):  # an unobservable parent: stand still
             go = False
             rel = np.zeros(2)
@@ -294,10 +382,10 @@ class RobotAgent:
             factor = (speed / max(dist, 1e-300)) if go else 0.0
         v = rel * factor
         out = []
-        if go and self.grandparent >= 0 and dist < p.handover_radius:  # R9
-            old, new = self.parent, self.grandparent
-            out = [HandOver(self.robot_id, old, k, old, new),
-                   HandOver(self.robot_id, new, k, old, new)]
-            self.parent = new
-            self.grandparent = -2  # unknown until the new parent's status (step k + 1)
+        gp = self.grandparent
+        if go and gp >= 0 and dist < p.handover_radius:  # R9 (T(k): the last status)
+            old = self.parent
+            out = [HandOver(me, old, k, old, gp), HandOver(me, gp, k, old, gp)]
+            self.parent = gp
+        out.append(Status(me, BROADCAST, k, self.parent, flags))
         return v, out

@@ -1,10 +1,13 @@
 """The messages robots exchange: small typed records with a fixed wire size.
 
 Every record names its ``sender`` (a robot id).  A record is addressed either to one robot
-(``to >= 0``) or to every robot within communication range (``to == BROADCAST``); in the
-in-process runtime (:mod:`rendezvous.agent.runtime`) "within range" is the sensing graph
-of the current step, over ROS 2 (:mod:`rendezvous.agent.ros2`) it is the topic the record
-is published on.
+(``to >= 0``) or to ``BROADCAST``.  Who receives a broadcast depends on the record:
+:class:`EdgeDelta` (Algorithm 1 flooding) is kept only by the sender's sensing neighbours
+of the step; :class:`Status`, :class:`Membership` and :class:`Topology` reach every robot
+in communication (a radio network wider than ``S_R``).  In the in-process runtime
+(:mod:`rendezvous.agent.runtime`) the runtime delivers them so; over ROS 2
+(:mod:`rendezvous.agent.ros2`) every record travels in its sender's bundle on one shared
+topic and each receiver keeps what is meant for it by the same rule.
 
 The sizes below are those of the records' wire encoding (:func:`encode`): little-endian,
 ``int32`` ids and step numbers, ``float64`` weights, a one-byte kind tag first.  They
@@ -16,13 +19,20 @@ record              fields                                                  size
 ``EdgeDelta``       tag, sender, to, round, count, count x (a, b, w)        17 + 16 count
 ``Status``          tag, sender, to, step, parent, flags                    18
 ``HandOver``        tag, sender, to, step, old_parent, new_parent           21
-``Heartbeat``       tag, sender, to, step                                   13
+``Membership``      tag, sender, to, step, root, parent                     21
+``Topology``        tag, sender, to, step, kind, other, root                22
 ==================  ======================================================  ==============
+
+A robot sends one :class:`Status` per step (it is also its heartbeat), its
+:class:`HandOver` notices when it hands over, :class:`EdgeDelta` records while Algorithm 1
+runs, and, at a scheduled topology change (Scenario 3's faults, reconnections, link
+events), its :class:`Membership` and, if the event is its own, a :class:`Topology` notice.
 
 References
 ----------
 Algorithm 1 (Sec. IV-A, edge records), Algorithm 2 (Sec. IV-C, ``p(p(u))`` and the
-hand-over ``p(u) <- p(p(u))``); SEMANTICS R7 (synchronous update), R20 (Algorithm 1).
+hand-over ``p(u) <- p(p(u))``), Sec. IV-C Remarks 2-3 (faults); SEMANTICS R7
+(synchronous update), R12 and R15-R18 (regeneration, events), R20 (Algorithm 1).
 """
 
 from __future__ import annotations
@@ -35,7 +45,8 @@ __all__ = [
     "EdgeDelta",
     "Status",
     "HandOver",
-    "Heartbeat",
+    "Membership",
+    "Topology",
     "Message",
     "encode",
     "decode",
@@ -53,10 +64,10 @@ _EDGE = struct.Struct("<iid")  # a, b, w: 16 bytes
 class EdgeDelta:
     """Algorithm 1, Step 2: the edge records a robot learnt in the previous round.
 
-    Fields: ``sender``, ``to`` (``BROADCAST``), ``round`` (``c``: the changes
-    ``L_{i,c} - L_{i,c-1}``, the whole local list in round 0), ``edges`` (a tuple of
-    ``(a, b, w)`` with ``a < b`` robot ids and ``w`` the sensed distance in metres).
-    Size: ``17 + 16 len(edges)`` bytes.
+    Fields: ``sender``, ``to`` (``BROADCAST``: the sender's sensing neighbours),
+    ``round`` (``c``: the changes ``L_{i,c} - L_{i,c-1}``, the whole local list in
+    round 0), ``edges`` (a tuple of ``(a, b, w)`` with ``a < b`` robot ids and ``w`` the
+    sensed distance in metres).  Size: ``17 + 16 len(edges)`` bytes.
     """
 
     sender: int
@@ -69,12 +80,15 @@ class EdgeDelta:
 
 @dataclass(frozen=True)
 class Status:
-    """Sent each step, before the control update, by every robot to each of its children.
+    """Sent at the end of every step ``k`` by every robot to every robot (``BROADCAST``),
+    after its control update: its parent in ``T(k + 1)`` (after its own hand-over, if
+    any), which its children of step ``k + 1`` read as their grandparent ``p(p(u))`` (R7).
+    It is also the robot's heartbeat: a robot whose status stops arriving for the
+    timeout is treated as a communication fault.
 
-    Fields: ``sender``, ``to`` (the child), ``step`` (``k``), ``parent`` (the sender's
-    parent in ``T(k)``, ``-1`` for a root: the child's grandparent ``p(p(u))``, R7),
-    ``flags`` (bit 0: "all my children are within SSR", i.e. the sender is not blocked,
-    R8).  Size: 18 bytes.
+    Fields: ``sender``, ``to`` (``BROADCAST``), ``step`` (``k``), ``parent`` (``-1``:
+    a root or an orphan), ``flags`` (bit 0: "all my children were within SSR at step
+    ``k``", i.e. the sender was not blocked, R8).  Size: 18 bytes.
     """
 
     sender: int
@@ -106,27 +120,65 @@ class HandOver:
 
 
 @dataclass(frozen=True)
-class Heartbeat:
-    """"I am alive at step ``k``": broadcast every step; a neighbour that misses them for
-    longer than its timeout treats the sender as a communication fault (R15-R16).
+class Membership:
+    """At a scheduled topology change (step ``k``), before Algorithm 1 runs again: the
+    sender's group (its leader, ``root``) and its ``parent`` in ``T(k)`` before the
+    regeneration, to every robot, so that each one can regenerate the affected trees as
+    :func:`rendezvous.grouping.regenerate_groups` does (R12, R18).  The robots whose
+    membership arrives are the robots in the graph.
 
-    Fields: ``sender``, ``to`` (``BROADCAST``), ``step``.  Size: 13 bytes.
+    Fields: ``sender``, ``to`` (``BROADCAST``), ``step``, ``root``, ``parent``.
+    Size: 21 bytes.
     """
 
     sender: int
     to: int
     step: int
+    root: int
+    parent: int
 
-    TAG = 4
+    TAG = 5
 
 
-Message = EdgeDelta | Status | HandOver | Heartbeat
+@dataclass(frozen=True)
+class Topology:
+    """A robot's own topology event at step ``k`` (R15-R17), to every robot: it leaves
+    the graph (a mobility or communication fault: its last message), it comes back
+    (reconnection), or one of its links fails or recovers (both ends send one).
+
+    Fields: ``sender``, ``to`` (``BROADCAST``), ``step``, ``kind`` (``LEAVE``,
+    ``REJOIN``, ``LINK_DOWN``, ``LINK_UP``), ``other`` (the link's other end, else -1),
+    ``root`` (the sender's group: its leader before leaving, the group it rejoins, or its
+    group at the link event; -1 for none): the groups whose trees are regenerated.
+    Size: 22 bytes.
+    """
+
+    sender: int
+    to: int
+    step: int
+    kind: int
+    other: int
+    root: int
+
+    TAG = 6
+    LEAVE, REJOIN, LINK_DOWN, LINK_UP = 0, 1, 2, 3
+
+
+Message = EdgeDelta | Status | HandOver | Membership | Topology
 
 _BODY = {
     Status.TAG: (Status, struct.Struct("<iiB")),
     HandOver.TAG: (HandOver, struct.Struct("<iii")),
-    Heartbeat.TAG: (Heartbeat, struct.Struct("<i")),
+    Membership.TAG: (Membership, struct.Struct("<iii")),
+    Topology.TAG: (Topology, struct.Struct("<iBii")),
 }
+_FIELDS = {
+    Status: ("step", "parent", "flags"),
+    HandOver: ("step", "old_parent", "new_parent"),
+    Membership: ("step", "root", "parent"),
+    Topology: ("step", "kind", "other", "root"),
+}
+_SIZE = {cls: _HEAD.size + st.size for cls, st in _BODY.values()}
 
 
 def encode(msg: Message) -> bytes:
@@ -135,11 +187,8 @@ def encode(msg: Message) -> bytes:
     if isinstance(msg, EdgeDelta):
         body = struct.pack("<ii", msg.round, len(msg.edges))
         return head + body + b"".join(_EDGE.pack(int(a), int(b), float(w)) for a, b, w in msg.edges)
-    if isinstance(msg, Status):
-        return head + _BODY[Status.TAG][1].pack(msg.step, msg.parent, msg.flags)
-    if isinstance(msg, HandOver):
-        return head + _BODY[HandOver.TAG][1].pack(msg.step, msg.old_parent, msg.new_parent)
-    return head + _BODY[Heartbeat.TAG][1].pack(msg.step)
+    cls = type(msg)
+    return head + _BODY[msg.TAG][1].pack(*(getattr(msg, f) for f in _FIELDS[cls]))
 
 
 def decode(data: bytes) -> Message:
@@ -159,4 +208,4 @@ def size_of(msg: Message) -> int:
     """Wire size in bytes (without encoding)."""
     if isinstance(msg, EdgeDelta):
         return 17 + 16 * len(msg.edges)
-    return {Status: 18, HandOver: 21, Heartbeat: 13}[type(msg)]
+    return _SIZE[type(msg)]

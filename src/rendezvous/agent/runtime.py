@@ -10,23 +10,30 @@ reaches an agent: the tree ``T(k)`` the engine logs is the one the agents hold.
 
 The exchange at step ``k`` (synchronous rounds, deterministic):
 
-1. at ``k = 1`` only: Algorithm 1 by flooding (rounds of :class:`EdgeDelta` between
-   sensing neighbours until every agent has had its quiet round, R20); then each agent
-   computes its leaders, group and tree from the graph it learnt;
-2. delivery of the hand-over notices sent at the end of step ``k - 1`` and of the
-   heartbeats;
-3. the status round: each robot tells its children its parent in ``T(k)`` (R7: the
-   update reads ``p(p(u))`` of step ``k``);
-4. the control update of every agent (Algorithm 2), giving the velocities and the next
-   hand-over notices.
+1. delivery of what was sent at the end of step ``k - 1``: hand-over notices and every
+   robot's status (its parent in ``T(k)``, read as ``p(p(u))``, R7; also its heartbeat);
+2. scheduled events (Scenario 3, R15-R18), applied to the body by the world (the engine):
+   the robot whose event it is sends its :class:`~rendezvous.agent.messages.Topology`
+   notice (a faulty robot's last message; a reconnected robot's first), every robot in
+   the graph its :class:`~rendezvous.agent.messages.Membership`;
+3. the fault check (missed statuses, a robot whose program stopped);
+4. when needed (``k = 1``, a scheduled topology change, a fault) Algorithm 1 by flooding
+   (rounds of :class:`EdgeDelta` between sensing neighbours until every agent has had
+   its quiet round, R20); then each agent computes its place from the graph it learnt:
+   the forest at ``k = 1`` (leaders, groups, trees), the regenerated affected trees after
+   an event (as the engine, R12, R18), a rebuilt forest after a fault;
+5. the control update of every agent (Algorithm 2): its velocity, its hand-over notices
+   and its status.
 
 The agents are a Python loop over robots: that is the point of this runtime (the engine
-stays vectorized).  Supported: the ``hierarchical`` controller with exact sensing and no
-events or herding (Scenarios 1 and 2); others are refused with a clear error.
+stays vectorized).  Supported: the ``hierarchical`` controller with exact sensing, with
+or without scheduled faults, reconnections and link events (Scenarios 1-3; leader faults
+and herding are refused with a clear error).
 
 References
 ----------
-Algorithm 1 (Sec. IV-A), Algorithm 2 (Sec. IV-C); SEMANTICS R2, R7, R20.
+Algorithm 1 (Sec. IV-A), Algorithm 2 (Sec. IV-C), Remarks 2-3; SEMANTICS R2, R7, R12,
+R15-R18, R20.
 """
 
 from __future__ import annotations
@@ -39,10 +46,16 @@ import numpy as np
 from ..controllers.base import Command, Controller, Observation
 from ..errors import ScenarioError
 from .agent import AgentParams, RobotAgent, Sensing
-from .messages import BROADCAST, size_of
+from .messages import BROADCAST, EdgeDelta, Topology, size_of
 
 __all__ = ["AgentTransport", "make_agents", "agent_simulation", "run_agents", "check_supported",
            "leader_rule"]
+
+
+#: scheduled event kinds the agents replay -> the notice kind their robot sends
+TOPOLOGY_EVENTS = {"mobility_fault": Topology.LEAVE, "comm_fault": Topology.LEAVE,
+                   "reconnect": Topology.REJOIN, "link_failure": Topology.LINK_DOWN,
+                   "link_recovery": Topology.LINK_UP}
 
 
 def check_supported(setup) -> None:
@@ -54,10 +67,16 @@ def check_supported(setup) -> None:
             f"{s.controller.name!r}")
     if s.sensing.model != "exact":
         raise ScenarioError("the agent runtime needs exact sensing (sensing.model: exact)")
-    if setup.events is not None and len(setup.events):
-        raise ScenarioError(
-            "the agent runtime does not replay scheduled events (faults, reconnections): "
-            "run a scenario without 'events'")
+    ev = setup.events
+    if ev is not None and len(ev):
+        if ev.leader_policy != "off":
+            raise ScenarioError(
+                "the agent runtime does not implement leader faults "
+                f"(faults.leader_policy: {ev.leader_policy}): use 'off'")
+        kinds = {e.kind for e in ev.events} - set(TOPOLOGY_EVENTS)
+        if kinds:
+            raise ScenarioError(
+                f"the agent runtime does not replay {', '.join(sorted(kinds))} events")
     if setup.herding is not None:
         raise ScenarioError("the agent runtime does not implement herding")
 
@@ -121,7 +140,13 @@ class AgentTransport(Controller):
     algorithm1_rounds : int
         Rounds of the first Algorithm 1 until every agent had its quiet round.
     rebuilds : list of (step, faulty robots, rounds)
-        Algorithm 1 re-runs after a fault.
+        Algorithm 1 re-runs after a fault (missed statuses).
+    regenerations : list of (step, rounds)
+        Algorithm 1 re-runs and tree regenerations after the scheduled events.
+    regen_mismatches : list of int
+        Steps at which the trees the agents regenerated differ from the engine's own
+        regeneration (the engine applies the events to the world; the agents' trees are
+        kept): empty when the agents agree with the library, as they should.
     """
 
     name = "hierarchical"
@@ -138,6 +163,9 @@ class AgentTransport(Controller):
         self.algorithm1_rounds = 0
         self.rebuilds: list = []
         self.dead: set[int] = set()
+        self.off: set[int] = set()  # dead, or out of the graph by a scheduled fault
+        self.regenerations: list = []  # (step, Algorithm 1 rounds) after scheduled events
+        self.regen_mismatches: list = []
         self._mail: dict[int, list] = defaultdict(list)
         self._started = False
         self._neighbors: list[np.ndarray] = []
@@ -147,27 +175,32 @@ class AgentTransport(Controller):
         kind = type(msg).__name__
         self.counts[kind] += 1
         self.bytes[kind] += size_of(msg)
+        off = self.off
         if msg.to == BROADCAST:
-            # heartbeats reach every robot; other broadcasts the sender's neighbours
-            targets = (range(len(self.agents)) if kind == "Heartbeat"
-                       else self._neighbors[msg.sender])
+            # Algorithm 1's records reach the sender's sensing neighbours, the others
+            # every robot in communication
+            targets = (self._neighbors[msg.sender] if isinstance(msg, EdgeDelta)
+                       else range(len(self.agents)))
             for j in targets:
                 j = int(j)
-                if j != msg.sender and j not in self.dead:
+                if j != msg.sender and j not in off:
                     self._mail[j].append(msg)
-        elif msg.to not in self.dead:
+        elif msg.to not in off:
             self._mail[msg.to].append(msg)
 
     def _take(self, i: int) -> list:
         return self._mail.pop(i, [])
 
     def _alive(self) -> list[RobotAgent]:
-        return [a for a in self.agents if a.robot_id not in self.dead]
+        return [a for a in self.agents if a.robot_id not in self.off]
 
     def _sense(self, obs: Observation) -> None:
         sensor = obs.sensor
         n = len(self.agents)
         obs_i, tgt = sensor.neighbor_pairs()
+        if self.off:  # robots out of the graph are nobody's Algorithm 1 neighbour
+            keep = ~np.isin(tgt, list(self.off))
+            obs_i, tgt = obs_i[keep], tgt[keep]
         cut = np.searchsorted(obs_i, np.arange(n + 1))
         self._neighbors = [tgt[cut[i]:cut[i + 1]] for i in range(n)]
         # every robot measured by every robot (the simulator's sensor, not range-limited
@@ -199,6 +232,7 @@ class AgentTransport(Controller):
         for r, step in self.kill.items():
             if step == k and r not in self.dead:
                 self.dead.add(r)
+                self.off.add(r)
                 self._mail.pop(r, None)
                 w = self.world
                 if w is not None:  # the world holds it still and stops counting it
@@ -206,20 +240,62 @@ class AgentTransport(Controller):
                     w.comm_down[r] = True
                     w._refresh_masks()
 
-    def _rebuild(self, k: int, faulty: set) -> None:
-        rounds = self._algorithm1(k)
-        self.rebuilds.append((k, sorted(faulty), rounds))
+    def _events(self, k: int) -> bool:
+        """The scheduled topology events the world applied at the start of step ``k``:
+        each concerned robot sends its notice, every robot in the graph its membership;
+        ``True`` when there was one (the trees are then regenerated)."""
+        w = self.world
+        if w is None or not len(w.events):
+            return False
+        applied = [e for e in w.log.events if e["step"] == k and e["kind"] in TOPOLOGY_EVENTS]
+        if not applied:
+            return False
+        for e in applied:
+            kind = TOPOLOGY_EVENTS[e["kind"]]
+            if kind == Topology.LEAVE:
+                r = e["robot"]
+                if r in self.dead:
+                    continue
+                self._post(self.agents[r].own_event(k, kind), k)
+                self.off.add(r)
+                self._mail.pop(r, None)
+            elif kind == Topology.REJOIN:
+                r = e["robot"]
+                if r in self.dead:
+                    continue
+                self.off.discard(r)
+                self._post(self.agents[r].own_event(k, kind), k)
+            else:
+                i, j = e["link"]
+                for a, b in ((i, j), (j, i)):
+                    if a not in self.off:
+                        self._post(self.agents[a].own_event(k, kind, b), k)
+        agents = self._alive()
+        for a in agents:
+            self._post(a.membership(k), k)
+        for a in agents:
+            a.receive(self._take(a.robot_id))
+            a.begin_regeneration()
+        return True
+
+    def _sync_world(self, k: int, log: bool) -> None:
+        """The world's record of the trees the agents hold after a regeneration (a dead
+        or removed robot: no tree, no group)."""
         w = self.world
         if w is None:
             return
-        parent = np.array([a.parent for a in self.agents], dtype=np.intp)
-        root = np.array([a.root for a in self.agents], dtype=np.intp)
-        for r in self.dead:  # the world's record of a dead robot: no tree, no group
-            parent[r] = -1
-            root[r] = -1
-        changed = np.flatnonzero(parent != w.parent)
-        if changed.size:  # a regeneration acts at the start of step k (R12)
-            w.log.regen_log.append((k, changed, w.parent[changed], parent[changed]))
+        parent = w.parent.copy()
+        root = w.root.copy()
+        for a in self._alive():
+            parent[a.robot_id], root[a.robot_id] = a.parent, a.root
+        for r in self.dead:
+            parent[r] = root[r] = -1
+        if log:
+            changed = np.flatnonzero(parent != w.parent)
+            if changed.size:  # a regeneration acts at the start of step k (R12)
+                w.log.regen_log.append((k, changed, w.parent[changed], parent[changed]))
+        elif not (np.array_equal(parent, w.parent) and np.array_equal(root, w.root)):
+            self.regen_mismatches.append(k)  # the engine's own regeneration differs
         w.parent = parent
         w.root = root
         w._refresh_masks()
@@ -228,31 +304,36 @@ class AgentTransport(Controller):
     def step(self, obs: Observation) -> Command:
         k = obs.k
         self._die(k)
+        agents = self._alive()
+        for a in agents:  # what was sent at the end of step k - 1
+            a.receive(self._take(a.robot_id))
+        event = self._events(k)
         self._sense(obs)
+        agents = self._alive()
+        faulty = set()
+        if self._started:
+            for a in agents:  # missed statuses (heartbeats)
+                faulty |= a.check_faults(k)
         if not self._started:
             self.algorithm1_rounds = self._algorithm1(k)
             self._started = True
-        else:
-            faulty = set()
-            for a in self._alive():  # missed heartbeats (the phase before P0)
-                faulty |= a.check_faults(k)
-            if faulty:
-                self._rebuild(k, faulty)
-        agents = self._alive()
-        for a in agents:  # P0: hand-over notices of step k - 1; heartbeat and status (R7)
-            a.receive(self._take(a.robot_id))
-            self._post(a.heartbeat(k), k)
-            for m in a.status(k):
-                self._post(m, k)
+        elif event:
+            rounds = self._algorithm1(k)
+            self.regenerations.append((k, rounds))
+            self._sync_world(k, log=False)
+        elif faulty:
+            rounds = self._algorithm1(k)
+            self.rebuilds.append((k, sorted(faulty), rounds))
+            self._sync_world(k, log=True)
         v = np.zeros((len(self.agents), 2))
-        for a in agents:  # P1: the parent's status, heartbeats; Algorithm 2
-            a.receive(self._take(a.robot_id))
+        for a in agents:  # Algorithm 2: velocity, hand-over notices, status
             v[a.robot_id], out = a.control(k)
             for m in out:
                 self._post(m, k)
         parent = np.array([a.parent for a in self.agents], dtype=np.intp)
-        for r in self.dead:
-            parent[r] = -1 if self.world is None else self.world.parent[r]
+        if self.world is not None:
+            for r in self.off:
+                parent[r] = self.world.parent[r]
         return Command(v, parent)
 
 
@@ -293,6 +374,7 @@ def run_agents(scenario, seed: int | None = None, progress=None, *, kill=None,
         "bytes": dict(transport.bytes),
         "algorithm1_rounds": transport.algorithm1_rounds,
         "rebuilds": [[k, f, r] for k, f, r in transport.rebuilds],
+        "regenerations": [[k, r] for k, r in transport.regenerations],
         "messages_per_robot_step": sum(transport.counts.values()) / (n * k),
         "bytes_per_robot_step": sum(transport.bytes.values()) / (n * k),
         "wall_time": wall,

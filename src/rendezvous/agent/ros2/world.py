@@ -30,7 +30,7 @@ import numpy as np
 
 from ...controllers.base import Command, Controller, Observation
 from ...errors import RendezvousError
-from .common import A1, FAULTS, P0, P1, STOP, agent_config, qos, ros_env, unpack_bundle
+from .common import A1, P1, READY, STOP, Waiter, agent_config, qos, ros_env, unpack_bundle
 
 __all__ = ["RosTransport", "run_ros2"]
 
@@ -42,56 +42,58 @@ class RobotCrashError(RendezvousError):
 
 
 class RosTransport(Controller):
-    """The engine's controller slot, filled by the robots' processes over ROS 2."""
+    """The engine's controller slot, filled by the robots' processes over ROS 2.
+
+    ``rate_hz``: ``None`` for lockstep, else the realtime rate (module
+    :mod:`rendezvous.agent.ros2.common`, "In realtime")."""
 
     name = "hierarchical"
 
-    def __init__(self, node, n: int, procs: list, kill: dict | None = None):
+    def __init__(self, node, n: int, procs: list, kill: dict | None = None,
+                 rate_hz: float | None = None):
         from geometry_msgs.msg import Twist
         from std_msgs.msg import Float64MultiArray, Int32MultiArray, UInt8MultiArray
 
-        from rclpy.executors import SingleThreadedExecutor
-
         self.node, self.n, self.procs = node, n, procs
-        self.executor = SingleThreadedExecutor()
-        self.executor.add_node(node)
         self.kill = dict(kill or {})
+        self.rate_hz = rate_hz
         self.world = None
         q = qos()
         self._F64, self._I32 = Float64MultiArray, Int32MultiArray
         self.pub_sense = [node.create_publisher(Float64MultiArray, f"/robot_{i}/sensing", q)
                           for i in range(n)]
         self.pub_tick = node.create_publisher(Int32MultiArray, "/world/tick", q)
-        self.acks: dict = {}  # (k, phase, round) -> {robot: (flag, parent, root)}
+        self.heads: dict = {}  # (k, phase, round) -> {robot: (flag, parent, root)}
         self.ready: set = set()
         self.cmds = [[] for _ in range(n)]
+        self.last_cmd = [(0.0, 0.0)] * n  # realtime: the newest command received
+        self.held = np.zeros((n, 2))  # realtime: the command applied last
+        self.last_parent: dict = {}  # realtime: robot -> the parent of its newest bundle
         self.counts, self.bytes = Counter(), Counter()
         self.latency: list[float] = []
         self.step_wall: list[float] = []
         self.dead: set[int] = set()
         self.rebuilds: list = []
         self.algorithm1_rounds = 0
+        self.late = 0
+        self.overruns = 0
+        self._senders: list[int] = []  # robots whose bundle of step k - 1 arrived
         self._seen = 0  # messages received (progress, for WAIT_LIMIT)
+        subs = []
         for i in range(n):
-            node.create_subscription(Int32MultiArray, f"/robot_{i}/ack", self._on_ack(i), q)
-            node.create_subscription(Twist, f"/robot_{i}/cmd_vel", self._on_cmd(i), q)
-        node.create_subscription(UInt8MultiArray, "/swarm/messages", self._on_bundle, q)
+            cb = self._on_cmd(i)
+            subs.append((node.create_subscription(Twist, f"/robot_{i}/cmd_vel", cb, q), cb))
+        subs.append((node.create_subscription(UInt8MultiArray, "/swarm/messages",
+                                              self._on_bundle, q), self._on_bundle))
+        self.executor = Waiter(node, subs)
 
     # ------------------------------------------------------------------ callbacks --
-    def _on_ack(self, i):
-        def cb(msg):
-            self._seen += 1
-            k, phase, rnd, flag, parent, root, *missing = (int(x) for x in msg.data)
-            if k < 0:
-                self.ready.add(i)
-            else:  # the latest ack of the phase wins (fewer robots missing)
-                self.acks.setdefault((k, phase, rnd), {})[i] = (flag, parent, root,
-                                                                  frozenset(missing))
-        return cb
-
     def _on_cmd(self, i):
         def cb(msg):
-            self.cmds[i].append((msg.linear.x, msg.linear.y))
+            self._seen += 1
+            c = (msg.linear.x, msg.linear.y)
+            self.cmds[i].append(c)
+            self.last_cmd[i] = c
         return cb
 
     def _on_bundle(self, msg):
@@ -99,13 +101,21 @@ class RosTransport(Controller):
 
         self._seen += 1
         data = bytes(msg.data)
-        sender, k, phase, rnd, stamp, recs = unpack_bundle(data)
+        (sender, k, phase, rnd, flag, parent, root, stamp), recs = unpack_bundle(data)
+        if k == READY:
+            self.ready.add(sender)
+            return
         self.latency.append(time.time() - stamp)
         self.counts["bundles"] += 1
         self.bytes["bundles"] += len(data)
         for r in recs:
             self.counts[type(r).__name__] += 1
             self.bytes[type(r).__name__] += size_of(r)
+        if self.rate_hz is None:
+            self.heads.setdefault((k, phase, rnd), {})[sender] = (flag, parent, root)
+        elif phase == P1:
+            self.heads.setdefault((k, phase, rnd), {})[sender] = (flag, parent, root)
+            self.last_parent[sender] = parent
 
     # -------------------------------------------------------------------- helpers --
     def _check_procs(self) -> None:
@@ -113,29 +123,42 @@ class RosTransport(Controller):
             if i not in self.dead and p.poll() is not None:
                 raise RobotCrashError(f"robot {i}'s process ended (status {p.returncode})")
 
-    def spin_until(self, cond, what: str) -> None:
-        t0 = time.monotonic()
+    def spin_until(self, cond, what: str, deadline: float | None = None) -> None:
+        """Spin (callbacks only, no sleeps) until ``cond()``, or until the wall-clock
+        ``deadline`` (realtime)."""
+        t0 = last_check = time.monotonic()
         seen = self._seen
+        ex = self.executor
         while not cond():
-            self.executor.spin_once(timeout_sec=0.005)
-            self._check_procs()
+            now = time.monotonic()
+            if deadline is not None:
+                if now >= deadline:
+                    return
+                ex.spin_once(timeout_sec=min(0.5, deadline - now))
+            else:
+                ex.spin_once(timeout_sec=0.5)
+            now = time.monotonic()
+            if now - last_check > 0.5:
+                self._check_procs()
+                last_check = now
             if self._seen != seen:  # something arrived: progress
-                seen, t0 = self._seen, time.monotonic()
-            if time.monotonic() - t0 > WAIT_LIMIT:
+                seen, t0 = self._seen, now
+            elif now - t0 > WAIT_LIMIT:
                 raise RendezvousError(f"ROS 2 world: no progress for {WAIT_LIMIT:.0f} s ({what})")
 
     def _alive(self):
         return [i for i in range(self.n) if i not in self.dead]
 
-    def _phase(self, key, tick=True) -> dict:
-        if tick:
-            self.pub_tick.publish(self._I32(data=list(key)))
-        def done():
-            got = self.acks.get(key, {})
-            return all(i in got and got[i][3] <= self.dead for i in self._alive())
+    def _round(self, key) -> dict:
+        """Wait for every live robot's bundle of ``key``; its headers."""
+        alive = self._alive()
 
-        self.spin_until(done, f"acks of step {key[0]} phase {key[1]}")
-        return self.acks.pop(key)
+        def done():
+            got = self.heads.get(key, {})
+            return all(i in got for i in alive)
+
+        self.spin_until(done, f"bundles of step {key[0]} phase {key[1]} round {key[2]}")
+        return self.heads.pop(key)
 
     def wait_ready(self) -> None:
         self.spin_until(lambda: len(self.ready) == self.n, "robots ready")
@@ -143,11 +166,12 @@ class RosTransport(Controller):
                         and self.pub_tick.get_subscription_count() >= self.n, "matching")
 
     def stop(self) -> None:
-        self.pub_tick.publish(self._I32(data=[0, STOP, 0]))
+        self.pub_tick.publish(self._I32(data=[0, STOP, 0, 0]))
 
     def reset(self, problem, rng) -> None:
         super().reset(problem, rng)
         self._started = False
+        self._t0 = None
 
     # ----------------------------------------------------------------------- step --
     def _die(self, k: int) -> None:
@@ -161,61 +185,111 @@ class RosTransport(Controller):
                 w.comm_down[r] = True
                 w._refresh_masks()
 
-    def _algorithm1(self, k: int) -> tuple[int, dict]:
-        rnd = 0
-        acks = self._phase((k, A1, 0))
-        while not all(acks[i][0] for i in self._alive()):
-            rnd += 1
-            acks = self._phase((k, A1, rnd))
-        return rnd, acks
-
-    def step(self, obs: Observation) -> Command:
-        t0 = time.perf_counter()
-        k = obs.k
-        w = self.world
-        self._die(k)
-        sensor = obs.sensor
-        n = self.n
+    def _publish_sensing(self, obs: Observation, senders) -> None:
+        k, sensor, n = obs.k, obs.sensor, self.n
         oi, tgt = sensor.neighbor_pairs()
         cut = np.searchsorted(oi, np.arange(n + 1))
         me = np.repeat(np.arange(n), n)
         other = np.tile(np.arange(n), n)
         keep = me != other
         rel = sensor.relative(me[keep], other[keep]).reshape(n, n - 1, 2)
-        ids = other[keep].reshape(n, n - 1)
+        ids = other[keep].reshape(n, n - 1).astype(float)
+        head = [float(k)] + ([-1.0] if senders is None else [float(len(senders)), *senders])
         for i in self._alive():
             nb = tgt[cut[i]:cut[i + 1]]
-            trip = np.column_stack([ids[i], rel[i]]).ravel()
-            data = np.concatenate([[k, nb.size], nb, [n - 1], trip]).astype(float)
-            self.pub_sense[i].publish(self._F64(data=data.tolist()))
-        acks = self._phase((k, FAULTS, 0), tick=False)
-        if not self._started:
-            self.algorithm1_rounds, _ = self._algorithm1(k)
-            self._started = True
-        elif any(acks[i][0] for i in self._alive()):
-            rounds, acks = self._algorithm1(k)
-            self.rebuilds.append((k, sorted(self.dead), rounds))
-            parent = w.parent.copy()
-            root = w.root.copy()
-            for i in self._alive():
-                parent[i], root[i] = acks[i][1], acks[i][2]
-            for r in self.dead:
-                parent[r] = root[r] = -1
-            changed = np.flatnonzero(parent != w.parent)
-            if changed.size:
-                w.log.regen_log.append((k, changed, w.parent[changed], parent[changed]))
-            w.parent = parent
-            w.root = root
-            w._refresh_masks()
-        self._phase((k, P0, 0))
-        acks = self._phase((k, P1, 0))
+            trip = np.column_stack([ids[i], rel[i]]).ravel().tolist()
+            self.pub_sense[i].publish(self._F64(
+                data=head + [float(nb.size)] + nb.astype(float).tolist() + [float(n - 1)] + trip))
+
+    def step(self, obs: Observation) -> Command:
+        if self.rate_hz is not None:
+            return self._step_realtime(obs)
+        t0 = time.perf_counter()
+        k = obs.k
+        w = self.world
+        self._die(k)
         alive = self._alive()
+        self._publish_sensing(obs, self._senders)
+
+        def first():
+            a, c = self.heads.get((k, A1, 0), {}), self.heads.get((k, P1, 0), {})
+            return all(i in a or i in c for i in alive)
+
+        self.spin_until(first, f"bundles of step {k}")
+        a1 = self.heads.get((k, A1, 0), {})
+        if a1:
+            if len(a1) != len(alive):
+                raise RendezvousError(f"ROS 2 world: the robots disagree on a fault at step {k}")
+            rnd, heads = 0, self._round((k, A1, 0))
+            while not all(heads[i][0] for i in alive):
+                self.pub_tick.publish(self._I32(data=[k, A1, rnd + 1, len(heads), *sorted(heads)]))
+                rnd += 1
+                heads = self._round((k, A1, rnd))
+            self.pub_tick.publish(self._I32(data=[k, P1, 0, len(heads), *sorted(heads)]))
+            if not self._started:
+                self.algorithm1_rounds = rnd
+            else:  # a rebuild after a fault: the trees the robots now hold
+                self.rebuilds.append((k, sorted(self.dead), rnd))
+                parent = w.parent.copy()
+                root = w.root.copy()
+                for i in alive:
+                    parent[i], root[i] = heads[i][1], heads[i][2]
+                for r in self.dead:
+                    parent[r] = root[r] = -1
+                changed = np.flatnonzero(parent != w.parent)
+                if changed.size:
+                    w.log.regen_log.append((k, changed, w.parent[changed], parent[changed]))
+                w.parent = parent
+                w.root = root
+                w._refresh_masks()
+        self._started = True
+        heads = self._round((k, P1, 0))
+        self._senders = sorted(heads)
         self.spin_until(lambda: all(len(self.cmds[i]) >= 1 for i in alive), "cmd_vel")
-        v = np.zeros((n, 2))
+        v = np.zeros((self.n, 2))
         parent = w.parent.copy()
         for i in alive:
             v[i] = self.cmds[i].pop(0)
-            parent[i] = acks[i][1]
+            parent[i] = heads[i][1]
+        self.step_wall.append(time.perf_counter() - t0)
+        return Command(v, parent)
+
+    def _step_realtime(self, obs: Observation) -> Command:
+        """Realtime: sensing at ``t0 + (k - 1) / HZ``, the step taken at ``t0 + k / HZ``
+        with whatever arrived; a robot whose bundle of step ``k`` did not arrive in time
+        is late and its last command is held."""
+        k = obs.k
+        w = self.world
+        period = 1.0 / self.rate_hz
+        now = time.monotonic()
+        if self._t0 is None:
+            self._t0 = now
+        start = self._t0 + (k - 1) * period
+        if now > start + period:  # the world itself is behind the clock
+            self.overruns += 1
+            self._t0 = now - (k - 1) * period
+            start = now
+        self.spin_until(lambda: False, "realtime wait", deadline=start)
+        t0 = time.perf_counter()
+        self._die(k)
+        alive = self._alive()
+        self._publish_sensing(obs, None)
+        self.spin_until(lambda: all(i in self.heads.get((k, P1, 0), {}) for i in alive),
+                        "realtime step", deadline=start + period)
+        got = self.heads.pop((k, P1, 0), {})
+        for key in [x for x in self.heads if x[0] < k]:
+            del self.heads[key]
+        v = np.zeros((self.n, 2))
+        parent = w.parent.copy()
+        for i in alive:
+            if i in got:
+                self.held[i] = self.last_cmd[i]
+            else:
+                self.late += 1  # the robot keeps its last command
+            v[i] = self.held[i]
+            parent[i] = self.last_parent.get(i, parent[i])
+        for c in self.cmds:
+            c.clear()
         self.step_wall.append(time.perf_counter() - t0)
         return Command(v, parent)
 
@@ -241,8 +315,12 @@ def _terminate(procs) -> None:
 
 
 def run_ros2(scenario, seed: int | None = None, *, kill: dict | None = None,
-             heartbeat_timeout: int | None = 3, domain_id: int | None = None, progress=None):
-    """Run a scenario over ROS 2 in lockstep, one process per robot: ``(result, stats)``.
+             heartbeat_timeout: int | None = 3, domain_id: int | None = None, progress=None,
+             realtime: float | None = None):
+    """Run a scenario over ROS 2, one process per robot: ``(result, stats)``.
+
+    ``realtime``: ``None`` for lockstep (the run equals the in-process runtime's), else
+    the world's rate in Hz (late commands held and counted).
 
     ``result`` is the :class:`~rendezvous.results.RunResult` of the world (the same keys
     as ``rendezvous run``); ``stats`` the message counts and bytes by record kind (and of
@@ -260,6 +338,12 @@ def run_ros2(scenario, seed: int | None = None, *, kill: dict | None = None,
 
     s = make_setup(scenario, seed)
     check_supported(s)
+    if s.events is not None and len(s.events):
+        raise RendezvousError(
+            "over ROS 2 scheduled events (Scenario 3) are not replayed yet: run them with the "
+            "in-process agent runtime; a real fault is --kill ROBOT@STEP")
+    if realtime is not None and not realtime > 0:
+        raise RendezvousError(f"--realtime needs a rate in Hz > 0, got {realtime}")
     n = s.positions.shape[0]
     for r in (kill or {}):
         if not 0 <= int(r) < n:
@@ -283,7 +367,7 @@ def run_ros2(scenario, seed: int | None = None, *, kill: dict | None = None,
             # no rclpy signal handlers: Ctrl-C is a KeyboardInterrupt here
             rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
             node = rclpy.create_node("world")
-            transport = RosTransport(node, n, procs, kill)
+            transport = RosTransport(node, n, procs, kill, rate_hz=realtime)
             transport.wait_ready()
             t_ready = time.perf_counter()
             sim = s.simulation()
@@ -313,7 +397,8 @@ def run_ros2(scenario, seed: int | None = None, *, kill: dict | None = None,
     records = {k: v for k, v in transport.counts.items() if k != "bundles"}
     stats = {
         "transport": "ros2",
-        "mode": "lockstep",
+        "mode": "lockstep" if realtime is None else "realtime",
+        "rate_hz": realtime,
         "messages": records,
         "bytes": {k: v for k, v in transport.bytes.items() if k != "bundles"},
         "bundles": transport.counts["bundles"],
@@ -325,7 +410,9 @@ def run_ros2(scenario, seed: int | None = None, *, kill: dict | None = None,
         "algorithm1_rounds": transport.algorithm1_rounds,
         "rebuilds": [[k, f, r] for k, f, r in transport.rebuilds],
         "killed": sorted(transport.dead),
-        "late_commands": 0,
+        "late_commands": transport.late,
+        "late_fraction": transport.late / max(1, n * steps),
+        "world_overruns": transport.overruns,
         "startup_s": t_ready - t_start,
         "end_to_end_s": t_end - t_start,
     }
