@@ -70,7 +70,9 @@ def child(n: int, steps: int, store: str, every: int) -> None:
     with staged_output_dir(out, "run") as tmp:
         st = rv.setup(data, seed=0)
         t1 = time.perf_counter()
+        cpu = [time.process_time()]
         r = st.simulation(out=tmp).run(config=st.resolved_config(), seed=st.seed)
+        cpu.append(time.process_time())
         t2 = time.perf_counter()
         summary = r.to_dict()
         t3 = time.perf_counter()
@@ -79,8 +81,10 @@ def child(n: int, steps: int, store: str, every: int) -> None:
     size = sum(p.stat().st_size for p in out.iterdir())
     traj = r.trajectory
     rows = 0 if traj is None else traj.shape[0]
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # Linux: KiB
+    ru = resource.getrusage(resource.RUSAGE_SELF)
+    peak = ru.ru_maxrss * 1024  # Linux: KiB
     print(json.dumps({
+        "cpu_s": ru.ru_utime + ru.ru_stime, "cpu_simulate_s": cpu[1] - cpu[0],
         "peak_rss": peak, "rows": rows, "traj_bytes": rows * n * 2 * 8, "folder_bytes": size,
         "setup_s": t1 - t0, "simulate_s": t2 - t1, "summary_s": t3 - t2, "save_s": t4 - t3,
         "steps": r.steps, "d_sum": summary["d_sum"], "min_pair": summary["min_pair_distance"],
@@ -120,6 +124,7 @@ def main() -> None:
         cmd = [sys.executable, __file__, "--child", str(a.robots), str(a.steps), store,
                str(every)]
         t0 = time.perf_counter()
+        load0 = os.getloadavg()[0]
         p = subprocess.run(cmd, capture_output=True, text=True)
         wall = time.perf_counter() - t0
         if p.returncode != 0:
@@ -127,14 +132,19 @@ def main() -> None:
             continue
         d = json.loads(p.stdout.strip().splitlines()[-1])
         d["wall"] = wall
+        d["load"] = (load0, os.getloadavg()[0])
         rows.append((label, d))
     mb = 2**20
+    print("wall seconds per phase (simulate, summary, save, whole process), then the "
+          "process's CPU seconds (whole, simulate) and the load average before/after; "
+          "on a shared machine compare the CPU seconds")
     print(f"{'mode':<24} {'peak RSS':>10} {'trajectory':>11} {'folder':>9} {'simulate':>9} "
-          f"{'summary':>8} {'save':>7} {'process':>8}")
+          f"{'summary':>8} {'save':>7} {'process':>8} {'CPU':>7} {'CPU sim':>8} {'load':>10}")
     for label, d in rows:
         print(f"{label:<24} {d['peak_rss'] / mb:>7,.0f} MB {d['traj_bytes'] / mb:>8,.0f} MB "
               f"{d['folder_bytes'] / mb:>6,.0f} MB {d['simulate_s']:>8.1f}s {d['summary_s']:>7.1f}s "
-              f"{d['save_s']:>6.1f}s {d['wall']:>7.1f}s")
+              f"{d['save_s']:>6.1f}s {d['wall']:>7.1f}s {d['cpu_s']:>6.1f}s "
+              f"{d['cpu_simulate_s']:>7.1f}s {d['load'][0]:>4.1f}/{d['load'][1]:<4.1f}")
     figs = {(d["d_sum"], d["final_lyapunov"], d["steps"]) for _, d in rows}
     pairs = {d["min_pair"] for label, d in rows if not label.startswith("summary")}
     print(f"steps run: {rows[0][1]['steps']:,}; the same D_sum, final L and steps in every "
