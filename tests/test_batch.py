@@ -242,3 +242,30 @@ def test_compare_batched_equals_off():
     assert on.table == off.table
     for key, res in off.examples.items():
         _same(res, on.examples[key])
+
+
+def test_write_trials_same_bytes_as_atomic_json(tmp_path):
+    from rendezvous.io import atomic_write_json
+    from rendezvous.sweep.store import write_trials
+
+    recs = [(f"t{i}.json", {"status": "ok", "seed": i, "lyapunov": [0.5, 0.25]}) for i in range(5)]
+    write_trials(tmp_path / "a", recs)
+    for name, rec in recs:
+        atomic_write_json(tmp_path / "b" / name, rec)
+        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
+        assert (tmp_path / "a" / name).stat().st_mode == (tmp_path / "b" / name).stat().st_mode
+    assert sorted(p.name for p in (tmp_path / "a").iterdir()) == [n for n, _ in recs]
+    with pytest.raises(TypeError):  # a record that cannot be written leaves no temporary file
+        write_trials(tmp_path / "c", [("x.json", {"a": 1}), ("y.json", {"b": object()})])
+    assert not list((tmp_path / "c").iterdir())
+
+
+def test_compaction_keeps_each_trial_exact():
+    """Stopped trials leave the arrays (several compactions in one batch)."""
+    sts = [setup("scenario2_m3", s) for s in range(10)]
+    single = [st.simulation().run(seed=st.seed) for st in sts]
+    bs = BatchSimulation([st.simulation() for st in sts])
+    batched = bs.run(seeds=[st.seed for st in sts])
+    assert len(bs._epochs) >= 3
+    for a, b in zip(single, batched):
+        _same(a, b)

@@ -1,8 +1,8 @@
 """Where a sweep's trials run: ``local`` (a process pool), ``ray`` or ``dask``.
 
 Every backend runs the same pure task function (:func:`rendezvous.sweep.trial.run_task`:
-one trial, or a batch of one grid point's trials, ``--batch``) and hands each finished
-``(file name, record)`` to ``on_done`` in the sweep's process,
+one trial, or a batch of one grid point's trials, ``--batch``) and hands the finished
+``(file name, record)`` pairs of each task to ``on_done`` in the sweep's process,
 which writes it; so the tables do not depend on the backend or the number of workers.
 
 Ray and Dask are optional extras (``rendezvous[ray]``, ``rendezvous[dask]``), imported
@@ -43,9 +43,11 @@ def check_backend(backend: str, jobs: int) -> None:
         raise ScenarioError(f"--jobs must be a positive integer, got {jobs!r}")
 
 
-def run_tasks(backend: str, tasks: list, jobs: int, on_done: Callable[[str, dict], None],
+def run_tasks(backend: str, tasks: list, jobs: int,
+              on_done: Callable[[list[tuple[str, dict]]], None],
               address: str | None = None) -> None:
-    """Run ``tasks`` on ``backend``, calling ``on_done(name, record)`` as each finishes."""
+    """Run ``tasks`` on ``backend``, calling ``on_done([(name, record), ...])`` with the
+    trials of each task (one, or a batch's) as it finishes."""
     if backend == "local":
         _local(tasks, jobs, on_done)
     elif backend == "ray":
@@ -58,8 +60,7 @@ def run_tasks(backend: str, tasks: list, jobs: int, on_done: Callable[[str, dict
 def _local(tasks, jobs, on_done):
     if jobs <= 1 or len(tasks) <= 1:
         for t in tasks:
-            for item in run_task(t):
-                on_done(*item)
+            on_done(run_task(t))
         return
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -73,8 +74,7 @@ def _local(tasks, jobs, on_done):
     futures = [pool.submit(run_task, t) for t in tasks]
     try:
         for f in as_completed(futures):
-            for item in f.result():
-                on_done(*item)
+            on_done(f.result())
     except BaseException:
         # Ctrl-C or a failure: drop what has not started, and stop the running trials
         # now rather than waiting for them (their results would not be written anyway)
@@ -194,8 +194,7 @@ def _ray(tasks, jobs, on_done, address=None):
         while pending:
             done, pending = ray.wait(pending, num_returns=1)
             for ref in done:
-                for item in ray.get(ref):
-                    on_done(*item)
+                on_done(ray.get(ref))
     except BaseException:
         for ref in pending:
             ray.cancel(ref, force=True)
@@ -225,8 +224,7 @@ def _dask(tasks, jobs, on_done, address=None):
     try:
         futures = [client.submit(run_task, t, pure=False) for t in tasks]
         for f in distributed.as_completed(futures):
-            for item in f.result():
-                on_done(*item)
+            on_done(f.result())
     finally:
         if own:
             cluster = getattr(client, "cluster", None)

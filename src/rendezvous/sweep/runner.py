@@ -11,7 +11,7 @@ from pathlib import Path
 from .backends import check_backend, run_tasks
 from .grid import make_spec
 from .report import write_figures, write_tables
-from .store import check_batch, load_trials, pending_tasks, prepare_folder
+from .store import check_batch, load_trials, pending_tasks, prepare_folder, write_trials
 
 __all__ = ["SweepResult", "SweepInterrupted", "SweepWarning", "run_sweep"]
 
@@ -122,11 +122,9 @@ def run_sweep(
     if progress is not None:
         progress(done[0], total, phase="trials")
 
-    def on_done(name: str, record: dict) -> None:
-        from ..io import atomic_write_json
-
-        atomic_write_json(out / "trials" / name, record)
-        done[0] += 1
+    def on_done(items: list) -> None:
+        write_trials(out / "trials", items)
+        done[0] += len(items)
         if progress is not None:
             progress(done[0], total, phase="trials")
 

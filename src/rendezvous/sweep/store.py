@@ -22,7 +22,7 @@ from ..io import atomic_write_json, atomic_write_text
 from .grid import SweepSpec, point_label
 
 __all__ = ["trial_path", "check_folder", "prepare_folder", "read_trial", "pending_tasks",
-           "load_trials", "check_batch", "batch_sizes"]
+           "load_trials", "check_batch", "batch_sizes", "write_trials"]
 
 
 def trial_path(out: Path, label: str, trial: int) -> Path:
@@ -84,6 +84,45 @@ def read_trial(path: Path, point: dict, seed: int) -> tuple[dict | None, str | N
     if rec["status"] == "ok" and not isinstance(rec.get("lyapunov"), list):
         return None, "an incomplete record"
     return rec, None
+
+
+def write_trials(folder: Path, items) -> None:
+    """Write trial records ``[(file name, record), ...]`` into ``folder``, atomically.
+
+    Each file gets what :func:`rendezvous.io.atomic_write_json` gives it (the same bytes,
+    a temporary file synced to disk, then moved into place), but the records of a batch
+    are first all written, then all synced, then all moved: the disk commits most of them
+    at once instead of one by one (a batch of 250 files in a fraction of the time).
+    """
+    import os
+    import tempfile
+
+    from ..io import publish
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    open_files: list = []
+    try:
+        for name, record in items:
+            fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".tmp", dir=folder)
+            open_files.append([fd, tmp, folder / name])
+            data = (json.dumps(record, indent=2, sort_keys=False) + "\n").encode("utf-8")
+            view = memoryview(data)
+            while view:
+                view = view[os.write(fd, view):]
+        for entry in open_files:
+            os.fsync(entry[0])
+        for entry in open_files:
+            os.close(entry[0])
+            entry[0] = None
+            publish(entry[1], entry[2])
+    except BaseException:
+        for fd, tmp, _ in open_files:
+            if fd is not None:
+                os.close(fd)
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+        raise
 
 
 def check_batch(batch) -> str | int:
