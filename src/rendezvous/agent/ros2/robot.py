@@ -128,8 +128,13 @@ def run_robot(robot_id: int, cfg: dict) -> int:
 
     # ready once every endpoint is matched (all robots and the world on the shared topic,
     # both ends: this robot's writers see their readers and its readers their writers)
-    while not (pub_msg.get_subscription_count() >= n + 1 and pub_cmd.get_subscription_count() >= 1
-               and sub_msg.get_publisher_count() >= n and sub_tick.get_publisher_count() >= 1
+    # (a real robot's configuration may say "world": false: no world node, no ticks; the
+    # robot then waits for its peers, its driver's reader and its sensor's writer)
+    world = 1 if cfg.get("world", True) else 0
+    while not (pub_msg.get_subscription_count() >= n + world
+               and pub_cmd.get_subscription_count() >= 1
+               and sub_msg.get_publisher_count() >= n
+               and sub_tick.get_publisher_count() >= world
                and sub_sense.get_publisher_count() >= 1):
         ex.spin_once(timeout_sec=0.05)
         if os.getppid() != ppid:

@@ -1,17 +1,21 @@
 """The world node and the launcher of ``rendezvous ros2``.
 
 The world is the engine (:class:`rendezvous.sim.engine.Simulation`) with
-:class:`RosTransport` in place of the controller: each step it publishes every robot's
-sensing, runs the lockstep phases (``/world/tick``: fault check, Algorithm 1 rounds when
-needed, status round, control), takes every robot's ``/robot_<i>/cmd_vel`` and advances
-step ``k`` once it has every command of step ``k``; the result equals the in-process
-runtime's (:mod:`rendezvous.agent.runtime`).  Topics: :mod:`rendezvous.agent.ros2.common`.
+:class:`RosTransport` in place of the controller.  In lockstep, each step it publishes
+every live robot's sensing (with the robots whose bundle of the previous step arrived),
+waits for every live robot's bundle of the step (the first round of Algorithm 1, or the
+control update's), runs Algorithm 1's rounds by ``/world/tick`` when the robots started
+one, and advances step ``k`` once it has every command of step ``k``: the result equals
+the in-process runtime's (:mod:`rendezvous.agent.runtime`).  In realtime it publishes the
+sensing at ``t0 + (k - 1) / HZ`` and advances one period later with the commands that
+arrived, holding a late robot's last command and counting it.  Topics:
+:mod:`rendezvous.agent.ros2.common`.
 
 :func:`run_ros2` starts one OS process per robot, waits until every publisher and
 subscriber is matched, runs the world, and stops every process it started at the end, on
 an error, on Ctrl-C and when a robot crashes.  A planned fault (``kill``) sends SIGKILL
 to one robot's process at the start of a step; the survivors notice it only through its
-missed heartbeats.
+missed statuses (heartbeats).
 """
 
 from __future__ import annotations
