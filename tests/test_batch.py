@@ -269,3 +269,20 @@ def test_compaction_keeps_each_trial_exact():
     assert len(bs._epochs) >= 3
     for a, b in zip(single, batched):
         _same(a, b)
+
+
+def test_component_labels_match_scipy():
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    from rendezvous.sim.batch import _component_labels
+
+    rng = np.random.default_rng(3)
+    for m, e in [(1, 0), (6, 0), (50, 30), (400, 380), (2000, 2500)]:
+        i = rng.integers(0, m, e)
+        j = rng.integers(0, m, e)
+        ref = connected_components(coo_matrix((np.ones(e), (i, j)), shape=(m, m)),
+                                   directed=False)[1]
+        lab = _component_labels(m, i, j)
+        # the same partition: equal labels exactly where scipy's are equal
+        assert np.array_equal(ref[:, None] == ref[None, :], lab[:, None] == lab[None, :])

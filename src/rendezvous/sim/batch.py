@@ -143,6 +143,38 @@ class BatchSensor(Sensor):
         return obs[order], tgt[order]
 
 
+def _component_labels(m: int, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """A connected-component label per node of the graph on ``m`` nodes with edges
+    ``(i, j)``: equal labels iff connected.
+
+    Min-label hooking with pointer jumping, vectorized over the edges: every root takes
+    the smallest root across its edges, then each node jumps to its root, until both ends
+    of every edge agree.  A label is always a node of the same component, so labels of
+    different components never meet (a few times faster than building a sparse matrix
+    for :func:`scipy.sparse.csgraph.connected_components` at these sizes).
+
+    Examples
+    --------
+    >>> _component_labels(5, np.array([0, 3, 1]), np.array([1, 4, 2])).tolist()
+    [0, 0, 0, 3, 3]
+    """
+    lab = np.arange(m)
+    while True:
+        li = lab.take(i)
+        lj = lab.take(j)
+        lo = np.minimum(li, lj)
+        hi = np.maximum(li, lj)
+        moved = lo != hi
+        if not moved.any():
+            return lab
+        np.minimum.at(lab, hi[moved], lo[moved])
+        while True:
+            nxt = lab.take(lab)
+            if np.array_equal(nxt, lab):
+                break
+            lab = nxt
+
+
 def _offset(a: np.ndarray, off: int) -> np.ndarray:
     a = np.asarray(a, dtype=np.intp)
     return np.where(a >= 0, a + off, -1)
@@ -422,9 +454,6 @@ class BatchSimulation:
         touches some robot of its group, and each group has at least ``size - 1``
         contacts (a spanning tree's edges).  The rest get their components.
         """
-        from scipy.sparse import coo_matrix
-        from scipy.sparse.csgraph import connected_components
-
         self._c2 = c2
         nb = need.size
         rows = np.flatnonzero(need)
@@ -466,8 +495,7 @@ class BatchSimulation:
         ok &= (edges.take(leads) >= need_edges).all(axis=1)
         ok &= need
         if ok.any():
-            graph = coo_matrix((np.ones(i.size, dtype=np.int8), (i, j)), shape=(m, m))
-            lab = connected_components(graph, directed=False)[1]
+            lab = _component_labels(m, i, j)
             ok &= (lab.take(cidx) == lab.take(croot)).reshape(nb, -1).all(axis=1)
         return ok
 
