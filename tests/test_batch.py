@@ -212,9 +212,12 @@ def test_batch_option_checked():
     for bad in ("0", "-2", "many", 0, True):
         with pytest.raises(ScenarioError, match="--batch must be"):
             check_batch(bad)
-    assert batch_sizes(50, "auto", 2, 60) == [25, 25]
-    assert sum(batch_sizes(1001, "auto", 2, 30)) == 1001
-    assert max(batch_sizes(1001, "auto", 2, 30)) * 30 <= 8192
+    assert batch_sizes(50, "auto", 2, 60, 10000) == [25, 25]
+    assert sum(batch_sizes(1001, "auto", 2, 30, 1000)) == 1001
+    assert max(batch_sizes(1001, "auto", 2, 30, 1000)) * 30 <= 8192
+    big = batch_sizes(1000, "auto", 2, 60, 10000)  # trajectory bytes bound the batch
+    assert sum(big) == 1000 and max(big) * 10001 * 60 * 16 <= 512 * 2**20
+    assert len(big) % 2 == 0  # whole rounds of the two workers
 
 
 def test_cli_bad_batch(tmp_path):

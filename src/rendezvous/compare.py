@@ -222,7 +222,7 @@ def compare(
     batch : {"auto", "off"} or int
         Batched runs (:mod:`rendezvous.sim.batch`): ``auto`` (default) runs each
         algorithm on a scenario's deployments as batches of at most
-        :data:`~rendezvous.sim.batch.BATCH_ROBOTS` robots; a number: batches of that many
+        :func:`~rendezvous.sim.batch.auto_batch` runs; a number: batches of that many
         deployments; ``off``: one run at a time.  The tables are the same number for
         number (runs that cannot join a batch run one by one).
 
@@ -248,7 +248,7 @@ def compare(
     if dup:
         raise CompareError(f"scenario {dup[0]!r} is listed twice (scenario names must differ)")
     variants = {(s.name, a): _with_controller(s, a) for s in items for a in algs}
-    from .sim.batch import BATCH_ROBOTS, run_batched
+    from .sim.batch import auto_batch, run_batched
     from .sweep.store import check_batch
 
     batch = check_batch(batch)
@@ -267,7 +267,7 @@ def compare(
         if batch == "off":
             size = 1
         elif batch == "auto":
-            size = max(1, BATCH_ROBOTS // max(n_here, 1))
+            size = auto_batch(n_here, sc.k_max)
         else:
             size = int(batch)
         rows: list[dict] = [{} for _ in seeds]

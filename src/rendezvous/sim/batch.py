@@ -51,12 +51,26 @@ from ..sensing import Frames, Sensor
 from .engine import Simulation
 
 __all__ = ["BatchSimulation", "BatchSensor", "batch_reason", "batch_key", "run_batched",
-           "BATCH_CONTROLLERS", "BATCH_ROBOTS"]
+           "auto_batch", "BATCH_CONTROLLERS", "BATCH_ROBOTS", "BATCH_BYTES"]
 
 #: controllers whose step is elementwise per robot (or per observer, in neighbour order)
 BATCH_CONTROLLERS = (Hierarchical, Consensus, Circumcenter)
 #: ``--batch auto`` puts at most this many robots (trials x robots) in one batch
 BATCH_ROBOTS = 8192
+#: ... and at most as many trials as fill this many bytes of trajectory at ``k_max``
+BATCH_BYTES = 512 * 2**20
+
+
+def auto_batch(n_robots: int, k_max: int) -> int:
+    """The largest batch ``--batch auto`` makes for trials of ``n_robots`` robots and
+    ``k_max`` steps: :data:`BATCH_ROBOTS` robots, :data:`BATCH_BYTES` of trajectory.
+
+    >>> auto_batch(30, 1000), auto_batch(60, 10000)
+    (273, 55)
+    """
+    n = max(int(n_robots), 1)
+    per_trial = (int(k_max) + 1) * n * 2 * 8
+    return max(1, min(BATCH_ROBOTS // n, BATCH_BYTES // per_trial))
 _CHUNK = 256  # steps per trajectory chunk
 
 

@@ -142,28 +142,29 @@ def check_batch(batch) -> str | int:
     return batch
 
 
-def batch_sizes(pending: int, batch, jobs: int, n_robots: int | None) -> list[int]:
+def batch_sizes(pending: int, batch, jobs: int, n_robots: int | None,
+                k_max: int | None = None) -> list[int]:
     """How ``pending`` trials of one grid point are cut into tasks.
 
     ``off``: one trial a task (sizes all 1).  A number: tasks of that many trials.
-    ``auto``: as few tasks as keep every worker busy, each of at most
-    :data:`rendezvous.sim.batch.BATCH_ROBOTS` robots (trials x robots).
+    ``auto``: as few tasks as keep every worker busy, each at most
+    :func:`rendezvous.sim.batch.auto_batch` trials (robots and trajectory bytes bounded).
 
     Examples
     --------
-    >>> batch_sizes(1000, "auto", 2, 30)
+    >>> batch_sizes(1000, "auto", 2, 30, 1000)
     [250, 250, 250, 250]
     >>> batch_sizes(5, 2, 1, 30), batch_sizes(3, "off", 4, 30)
     ([2, 2, 1], [1, 1, 1])
     """
-    from ..sim.batch import BATCH_ROBOTS
+    from ..sim.batch import auto_batch
 
     if pending <= 0:
         return []
     if batch == "off":
         return [1] * pending
     if batch == "auto":
-        cap = max(1, BATCH_ROBOTS // max(int(n_robots or 100), 1))
+        cap = auto_batch(n_robots or 100, k_max or 1000)
         tasks = max(min(jobs, pending), -(-pending // cap))
         tasks = -(-tasks // jobs) * jobs if tasks > jobs else tasks  # whole rounds of workers
         size = -(-pending // tasks)
@@ -173,17 +174,19 @@ def batch_sizes(pending: int, batch, jobs: int, n_robots: int | None) -> list[in
     return [size] * full + ([rest] if rest else [])
 
 
-def _robot_count(config: dict, point: dict) -> int | None:
+def _shape(config: dict, point: dict) -> tuple[int | None, int | None]:
+    """Robots and ``k_max`` of a grid point (``None`` where unknown)."""
     from ..scenarios import load_scenario
 
     try:
         sc = load_scenario(config, point)
     except Exception:  # noqa: BLE001 - the trials will say what is wrong
-        return None
+        return None, None
     d = sc.robots.deployment
-    if sc.robots.count is not None:
-        return int(sc.robots.count)
-    return len(d.positions) if getattr(d, "positions", None) is not None else None
+    n = sc.robots.count
+    if n is None and getattr(d, "positions", None) is not None:
+        n = len(d.positions)
+    return (None if n is None else int(n)), int(sc.k_max)
 
 
 def pending_tasks(out: Path, spec: SweepSpec, notify: Callable[[str], None],
@@ -214,7 +217,7 @@ def pending_tasks(out: Path, spec: SweepSpec, notify: Callable[[str], None],
             tasks += [(name, spec.config, point, s, dep) for name, s, dep in todo]
             continue
         start = 0
-        for size in batch_sizes(len(todo), batch, jobs, _robot_count(spec.config, point)):
+        for size in batch_sizes(len(todo), batch, jobs, *_shape(spec.config, point)):
             tasks.append(("batch", spec.config, point, todo[start:start + size]))
             start += size
     return tasks, skipped
