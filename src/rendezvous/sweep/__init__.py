@@ -9,7 +9,9 @@ backend or the number of workers: a trial's result is a pure function of
 The parts, one module each:
 
 * :mod:`~rendezvous.sweep.grid` -- ``--set`` parsing, grid points, trial seeds, the spec;
-* :mod:`~rendezvous.sweep.trial` -- one trial reduced to a small JSON record;
+* :mod:`~rendezvous.sweep.trial` -- one trial reduced to a small JSON record, or a grid
+  point's trials run together as a batch (:mod:`rendezvous.sim.batch`, ``--batch``, the
+  same records);
 * :mod:`~rendezvous.sweep.backends` -- ``local`` (a process pool, default), ``ray`` and
   ``dask`` (optional extras ``rendezvous[ray]``, ``rendezvous[dask]``);
 * :mod:`~rendezvous.sweep.store` -- the folder and its trial files, resuming;
