@@ -255,8 +255,8 @@ def test_ros2_command_refusals_are_one_line(args, text):
     assert p.stderr.startswith("error:") and text in p.stderr and "Traceback" not in p.stderr
 
 
-def test_ros2_refuses_scenario_with_events_before_starting_anything():
-    p = _cli("ros2", "scenario3", "--lockstep")
+def test_ros2_refuses_realtime_with_scheduled_events_before_starting_anything():
+    p = _cli("ros2", "scenario3", "--realtime", "30")
     assert p.returncode == 2 and "Traceback" not in p.stderr
-    # with the extra installed it names the events; without it, the missing extra
-    assert "events" in p.stderr or "pip install" in p.stderr
+    # with the extra installed it names lockstep; without it, the missing extra
+    assert "lockstep only" in p.stderr or "pip install" in p.stderr

@@ -233,6 +233,9 @@ class RobotAgent:
                 root[j], parent[j], active[j] = r, p, True
             forest, _ = regenerate_groups(graph, self.leaders, root, parent, active,
                                           self._affected())
+            # the robots without a membership are out of the graph: not waited for (a
+            # robot back from a fault learns so who left while it was away)
+            self.left = {j for j in range(n) if not active[j]} - {me}
             self._regen = False
             self._members = {}
             self._notices = []

@@ -13,7 +13,12 @@ topic                       type                             from -> to
 ``/swarm/messages``         ``std_msgs/UInt8MultiArray``     robot -> robots, world
 ==========================  ===============================  ==========================
 
-* ``sensing``: ``[k, S, s_1 .. s_S, D, n_1 .. n_D, M, (id, x, y) x M]``: the step; the
+* ``sensing``: ``[k, S, s_1 .. s_S, D, n_1 .. n_D, M, (id, x, y) x M]`` and, at a
+  scheduled topology change (Scenario 3, lockstep), ``[E, (kind, other) x E, 1]``: the
+  robot's own events of the step (the world's doing: its fault, reconnection or link
+  event, kinds of :class:`~rendezvous.agent.messages.Topology`) and the flag "the
+  topology changed at this step" (then every robot sends its notices and its
+  membership in a round of its own, phase 0, before Algorithm 1).  The step; the
   ``S`` robots whose bundle of step ``k - 1`` the robot must have before it acts
   (lockstep; ``S = -1`` in realtime: act on what has arrived); the ``D`` robots detected
   within ``S_R`` (line of sight; the Algorithm 1 neighbours) and the ``M`` robots
@@ -57,12 +62,13 @@ import json
 import struct
 from pathlib import Path
 
-__all__ = ["A1", "P1", "READY", "STOP", "qos", "drain", "Waiter", "pack_bundle", "unpack_bundle",
+__all__ = ["EV", "A1", "P1", "READY", "STOP", "qos", "drain", "Waiter", "pack_bundle", "unpack_bundle",
            "agent_config", "agent_from_config", "ros_env"]
 
-# the rounds of a step (a bundle's and a tick's ``phase``): Algorithm 1, the control
-# update; the stop tick; a ready bundle has k = -1
-A1, P1, STOP = 1, 3, 9
+# the rounds of a step (a bundle's and a tick's ``phase``): a scheduled topology
+# change's notices and memberships, Algorithm 1, the control update; the stop tick; a
+# ready bundle has k = -1
+EV, A1, P1, STOP = 0, 1, 3, 9
 READY = -1
 
 _BHEAD = struct.Struct("<iiiiiiid")

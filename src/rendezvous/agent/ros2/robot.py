@@ -23,7 +23,7 @@ import time
 
 import numpy as np
 
-from .common import (A1, P1, READY, STOP, Waiter, agent_from_config, load_config, pack_bundle,
+from .common import (A1, EV, P1, READY, STOP, Waiter, agent_from_config, load_config, pack_bundle,
                      qos, unpack_bundle)
 
 __all__ = ["run_robot", "run_robot_quietly", "A1_WAIT"]
@@ -70,7 +70,14 @@ def run_robot(robot_id: int, cfg: dict) -> int:
         off += 1 + nd
         m = int(d[off])
         trip = d[off + 1:off + 1 + 3 * m].reshape(m, 3)
-        sensing[k] = (senders, Sensing(k, trip[:, 0].astype(np.intp), trip[:, 1:].copy(), nbrs))
+        off += 1 + 3 * m
+        events, flag = [], False
+        if off < d.size:  # a scheduled topology change (lockstep)
+            ne = int(d[off])
+            events = [(int(a), int(b)) for a, b in d[off + 1:off + 1 + 2 * ne].reshape(ne, 2)]
+            flag = bool(d[off + 1 + 2 * ne])
+        sensing[k] = (senders, Sensing(k, trip[:, 0].astype(np.intp), trip[:, 1:].copy(), nbrs),
+                      events, flag)
 
     def on_tick(msg):
         k, phase, rnd, _ns, *senders = (int(x) for x in msg.data)
@@ -151,9 +158,11 @@ def run_robot(robot_id: int, cfg: dict) -> int:
         if st["wait"] == "sense":
             if sensing and sensing[max(sensing)][0] is None:
                 k = max(k, max(sensing))  # realtime: the newest sensing
+            elif sensing and min(sensing) > k:
+                k = min(sensing)  # back in the graph after a scheduled fault (lockstep)
             if k not in sensing:
                 return False
-            senders, sens = sensing[k]
+            senders, sens, events, changed = sensing[k]
             if senders is not None:
                 got = bundles.get((k - 1, P1, 0), {})
                 if not all(j in got for j in senders if j != me):
@@ -161,6 +170,24 @@ def run_robot(robot_id: int, cfg: dict) -> int:
             for kk in [x for x in sensing if x <= k]:
                 del sensing[kk]
             st["realtime"] = senders is None
+            if changed:  # a scheduled topology change: notices and memberships first
+                from ..messages import Topology
+
+                kinds = [e[0] for e in events]
+                if Topology.REJOIN in kinds:  # nothing reached it while it was out
+                    for key in [x for x in bundles if x < (k, 0, 0)]:
+                        del bundles[key]
+                agent.receive(take((k, 0, 0)))
+                agent.sense(sens)
+                notes = [agent.own_event(k, kind, other) for kind, other in events]
+                st["k"] = k
+                if Topology.LEAVE in kinds:  # its last message; out of the graph
+                    publish(k, EV, 0, notes)
+                    st["k"] = k + 1
+                    return True
+                publish(k, EV, 0, notes + [agent.membership(k)])
+                st.update(wait="ev", run=k, rnd=0)
+                return True
             agent.receive(take((k, 0, 0)))
             agent.sense(sens)
             new = agent.check_faults(k) if agent.leaders is not None else set()
@@ -175,6 +202,20 @@ def run_robot(robot_id: int, cfg: dict) -> int:
                 st["k"] = k + 1
             return True
         run, rnd = st["run"], st["rnd"]
+        if st["wait"] == "ev":  # the round-0 tick once the notices and memberships are in
+            key = (k, A1, 0)
+            if key not in ticks:
+                return False
+            got = bundles.get((k, EV, 0), {})
+            if not all(j in got for j in ticks[key] if j != me):
+                return False
+            del ticks[key]
+            agent.receive(take((k, A1, 0)))
+            agent.check_faults(k)
+            agent.begin_regeneration()
+            st.update(wait="a1", rnd=0)
+            a1_round(run, 0)
+            return True
         if not st["realtime"]:  # lockstep: the world's tick of the next round
             key = next((x for x in ticks if x[0] == k and x[1] in (A1, P1)), None)
             if key is None:

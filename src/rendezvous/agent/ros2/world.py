@@ -34,7 +34,7 @@ import numpy as np
 
 from ...controllers.base import Command, Controller, Observation
 from ...errors import RendezvousError
-from .common import A1, P1, READY, STOP, Waiter, agent_config, qos, ros_env, unpack_bundle
+from .common import A1, EV, P1, READY, STOP, Waiter, agent_config, qos, ros_env, unpack_bundle
 
 __all__ = ["RosTransport", "run_ros2"]
 
@@ -77,6 +77,9 @@ class RosTransport(Controller):
         self.latency: list[float] = []
         self.step_wall: list[float] = []
         self.dead: set[int] = set()
+        self.off: set[int] = set()  # out of the graph by a scheduled fault (Scenario 3)
+        self.regenerations: list = []  # (step, Algorithm 1 rounds) after scheduled events
+        self.regen_mismatches: list = []
         self.rebuilds: list = []
         self.algorithm1_rounds = 0
         self.late = 0
@@ -151,11 +154,12 @@ class RosTransport(Controller):
                 raise RendezvousError(f"ROS 2 world: no progress for {WAIT_LIMIT:.0f} s ({what})")
 
     def _alive(self):
-        return [i for i in range(self.n) if i not in self.dead]
+        return [i for i in range(self.n) if i not in self.dead and i not in self.off]
 
-    def _round(self, key) -> dict:
-        """Wait for every live robot's bundle of ``key``; its headers."""
-        alive = self._alive()
+    def _round(self, key, extra=()) -> dict:
+        """Wait for the bundle of ``key`` of every live robot (and of ``extra``); its
+        headers."""
+        alive = sorted(set(self._alive()) | set(extra))
 
         def done():
             got = self.heads.get(key, {})
@@ -189,9 +193,46 @@ class RosTransport(Controller):
                 w.comm_down[r] = True
                 w._refresh_masks()
 
-    def _publish_sensing(self, obs: Observation, senders) -> None:
+    def _events(self, k: int):
+        """The scheduled topology events the engine applied at the start of step ``k``:
+        ``(robot -> [(kind, other)], leaving robots)``, or ``None`` without one; a
+        rejoining robot is back among the live ones."""
+        from ..messages import Topology
+        from ..runtime import TOPOLOGY_EVENTS
+
+        w = self.world
+        if not len(w.events):
+            return None
+        applied = [e for e in w.log.events if e["step"] == k and e["kind"] in TOPOLOGY_EVENTS]
+        if not applied:
+            return None
+        own: dict = {}
+        leaving = set()
+        for e in applied:
+            kind = TOPOLOGY_EVENTS[e["kind"]]
+            if kind in (Topology.LEAVE, Topology.REJOIN):
+                r = e["robot"]
+                if r in self.dead:
+                    continue
+                own.setdefault(r, []).append((kind, -1))
+                if kind == Topology.LEAVE:
+                    leaving.add(r)
+                else:
+                    self.off.discard(r)
+            else:
+                i, j = e["link"]
+                for a, b in ((i, j), (j, i)):
+                    if a not in self.off and a not in self.dead:
+                        own.setdefault(a, []).append((kind, b))
+        return own, leaving
+
+    def _publish_sensing(self, obs: Observation, senders, events=None, leaving=()) -> None:
         k, sensor, n = obs.k, obs.sensor, self.n
         oi, tgt = sensor.neighbor_pairs()
+        out = self.off | set(leaving) | self.dead
+        if out:  # robots out of the graph are nobody's Algorithm 1 neighbour
+            keep = ~np.isin(tgt, sorted(out))
+            oi, tgt = oi[keep], tgt[keep]
         cut = np.searchsorted(oi, np.arange(n + 1))
         me = np.repeat(np.arange(n), n)
         other = np.tile(np.arange(n), n)
@@ -199,11 +240,16 @@ class RosTransport(Controller):
         rel = sensor.relative(me[keep], other[keep]).reshape(n, n - 1, 2)
         ids = other[keep].reshape(n, n - 1).astype(float)
         head = [float(k)] + ([-1.0] if senders is None else [float(len(senders)), *senders])
-        for i in self._alive():
+        for i in sorted(set(self._alive()) | set(leaving)):
             nb = tgt[cut[i]:cut[i + 1]]
             trip = np.column_stack([ids[i], rel[i]]).ravel().tolist()
+            tail = []
+            if events is not None:
+                mine = events.get(i, [])
+                tail = [float(len(mine))] + [float(x) for e in mine for x in e] + [1.0]
             self.pub_sense[i].publish(self._F64(
-                data=head + [float(nb.size)] + nb.astype(float).tolist() + [float(n - 1)] + trip))
+                data=head + [float(nb.size)] + nb.astype(float).tolist() + [float(n - 1)] + trip
+                + tail))
 
     def step(self, obs: Observation) -> Command:
         if self.rate_hz is not None:
@@ -212,6 +258,29 @@ class RosTransport(Controller):
         k = obs.k
         w = self.world
         self._die(k)
+        ev = self._events(k)
+        if ev is not None:  # notices and memberships, then Algorithm 1 and regeneration
+            own, leaving = ev
+            self._publish_sensing(obs, self._senders, own, leaving)
+            heads = self._round((k, EV, 0), extra=leaving)
+            self.off |= leaving
+            self.pub_tick.publish(self._I32(data=[k, A1, 0, len(heads), *sorted(heads)]))
+            alive = self._alive()
+            rnd, heads = 0, self._round((k, A1, 0))
+            while not all(heads[i][0] for i in alive):
+                self.pub_tick.publish(self._I32(data=[k, A1, rnd + 1, len(heads), *sorted(heads)]))
+                rnd += 1
+                heads = self._round((k, A1, rnd))
+            self.pub_tick.publish(self._I32(data=[k, P1, 0, len(heads), *sorted(heads)]))
+            self.regenerations.append((k, rnd))
+            parent, root = w.parent.copy(), w.root.copy()
+            for i in alive:
+                parent[i], root[i] = heads[i][1], heads[i][2]
+            if not (np.array_equal(parent, w.parent) and np.array_equal(root, w.root)):
+                self.regen_mismatches.append(k)  # the engine's own regeneration differs
+            w.parent, w.root = parent, root
+            w._refresh_masks()
+            return self._control_round(k, t0)
         alive = self._alive()
         self._publish_sensing(obs, self._senders)
 
@@ -247,6 +316,11 @@ class RosTransport(Controller):
                 w.root = root
                 w._refresh_masks()
         self._started = True
+        return self._control_round(k, t0)
+
+    def _control_round(self, k: int, t0: float) -> Command:
+        w = self.world
+        alive = self._alive()
         heads = self._round((k, P1, 0))
         self._senders = sorted(heads)
         self.spin_until(lambda: all(len(self.cmds[i]) >= 1 for i in alive), "cmd_vel")
@@ -342,10 +416,10 @@ def run_ros2(scenario, seed: int | None = None, *, kill: dict | None = None,
 
     s = make_setup(scenario, seed)
     check_supported(s)
-    if s.events is not None and len(s.events):
+    if realtime is not None and s.events is not None and len(s.events):
         raise RendezvousError(
-            "over ROS 2 scheduled events (Scenario 3) are not replayed yet: run them with the "
-            "in-process agent runtime; a real fault is --kill ROBOT@STEP")
+            "scheduled events (Scenario 3) are replayed over ROS 2 in lockstep only: drop "
+            "--realtime")
     if realtime is not None and not realtime > 0:
         raise RendezvousError(f"--realtime needs a rate in Hz > 0, got {realtime}")
     n = s.positions.shape[0]
@@ -413,6 +487,8 @@ def run_ros2(scenario, seed: int | None = None, *, kill: dict | None = None,
         "step_wall_ms": _percentiles(transport.step_wall),
         "algorithm1_rounds": transport.algorithm1_rounds,
         "rebuilds": [[k, f, r] for k, f, r in transport.rebuilds],
+        "regenerations": [[k, r] for k, r in transport.regenerations],
+        "regen_mismatches": transport.regen_mismatches,
         "killed": sorted(transport.dead),
         "late_commands": transport.late,
         "late_fraction": transport.late / max(1, n * steps),
