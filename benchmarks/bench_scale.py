@@ -34,7 +34,9 @@ Phases
 
 The check columns: the live Theorem 2 check's mean time per step as measured in the run,
 beside the old check (one sparse disk graph and component count per step,
-``connectivity_at``, which ran only up to 5,000 robots) timed on the final positions.
+``connectivity_at``, which ran only up to 5,000 robots) timed in the same run every
+``--old-every`` steps (not counted in ``simulate``).  Both grow as the robots gather:
+the disk graph of a converged group of ``n`` robots has ``n^2 / 2`` edges.
 
 ``--scenario5`` (default on) also times 10 Scenario 5 trials: the post-run connectivity
 figures, old (``group_connectivity_segments``) and new (``group_connectivity_tree``), on
@@ -62,7 +64,14 @@ def _rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def one(n: int, k_max: int, million_steps: int, seed: int) -> dict:
+def _note(n: int, phase: str, out: dict) -> None:
+    """One line per finished phase on stderr (a long run shows where it is)."""
+    print(f"  N = {n:,} {phase}: {out.get(phase + '_s', 0.0):.2f} s, "
+          f"peak {out.get(phase + '_mb', 0.0):.0f} MB", file=sys.stderr, flush=True)
+
+
+def one(n: int, k_max: int, million_steps: int, seed: int, old_every: int,
+        forest_ms=(1, 10, 100)) -> dict:
     """Run every phase for ``n`` robots in this process and return the figures."""
     from rendezvous.controllers import Hierarchical
     from rendezvous.deployment import jittered_grid
@@ -106,11 +115,12 @@ def one(n: int, k_max: int, million_steps: int, seed: int) -> dict:
         out["alg1"] = {"hop_diameter": d, "rounds_to_complete": f"{d - 1} or {d}",
                        "knowledge_bits": n * out["edges"]}
     out["alg1_s"], out["alg1_mb"] = time.perf_counter() - t, _rss_mb()
+    _note(n, "alg1", out)
 
     m_sim = 10 if n <= 100 else 100
     forests = {}
     t = time.perf_counter()
-    for m in (1, 10, 100):
+    for m in sorted(set(forest_ms) | {m_sim}):
         if m >= n:
             continue
         t1 = time.perf_counter()
@@ -120,6 +130,8 @@ def one(n: int, k_max: int, million_steps: int, seed: int) -> dict:
         out[f"forest_m{m}"] = {"leaders_s": t2 - t1, "forest_s": time.perf_counter() - t2,
                                "max_tree_distance": float(forests[m].distance.max())}
     out["forest_s"], out["forest_mb"] = time.perf_counter() - t, _rss_mb()
+    out["forest_ms"] = sorted(forests)
+    _note(n, "forest", out)
     forest = forests[m_sim]
     for m in list(forests):
         if m != m_sim:
@@ -141,10 +153,17 @@ def one(n: int, k_max: int, million_steps: int, seed: int) -> dict:
         return res
 
     live.check = timed
+    old = []  # the old check (full disk graph), timed every old_every steps
     t = time.perf_counter()
     while not (sim.terminated or sim.truncated):
         sim._advance()
-    out["simulate_s"], out["simulate_mb"] = time.perf_counter() - t, _rss_mb()
+        if sim.k % old_every == 0:
+            t0 = time.perf_counter()
+            connectivity_at(sim.q, sim.root, forest.leaders, S_R)
+            old.append(time.perf_counter() - t0)
+    out["simulate_s"] = time.perf_counter() - t - sum(old)
+    out["simulate_mb"] = _rss_mb()
+    _note(n, "simulate", out)
     out["m_sim"] = m_sim
     out["steps"] = int(sim.k)
     out["full_checks"] = int(live.full_checks)
@@ -161,12 +180,12 @@ def one(n: int, k_max: int, million_steps: int, seed: int) -> dict:
     out["connected_every_step"] = None if gc is None else bool(np.asarray(gc).all())
     out["checked_steps"] = None if gc is None else int(np.asarray(gc).shape[0])
 
-    alive = forest.leaders
-    reps = 3 if n <= 100_000 else 1
     t = time.perf_counter()
-    for _ in range(reps):
-        connectivity_at(sim.q, sim.root, alive, S_R)
-    out["old_check_ms_per_step"] = (time.perf_counter() - t) / reps * 1e3
+    connectivity_at(sim.q, sim.root, forest.leaders, S_R)
+    out["old_check_final_ms"] = (time.perf_counter() - t) * 1e3
+    out["old_check_ms_per_step"] = (float(np.mean(old)) * 1e3 if old
+                                    else out["old_check_final_ms"])
+    out["old_check_samples"] = len(old)
     out["peak_mb"] = _rss_mb()
     return out
 
@@ -211,7 +230,8 @@ def _fmt_table(rows: list[dict]) -> str:
                + (f", {a1['messages']:,} msgs" if "messages" in a1 else "") + ")")
         lines.append(
             f"| {r['n']:,} | {r['side_m']:.0f} | {r['edges']:,} | {r['deploy_s']:.3f} "
-            f"| {r['graph_s']:.3f} | {alg} | {r['forest_s']:.2f} "
+            f"| {r['graph_s']:.3f} | {alg} | {r['forest_s']:.2f}"
+            f"{'' if r.get('forest_ms', [1, 10, 100]) == [1, 10, 100] else ' (M=' + ','.join(map(str, r['forest_ms'])) + ')'} "
             f"| {r['simulate_s']:.1f} ({r['steps']:,}{'' if r['converged'] else ' cap'}, "
             f"{r['m_sim']}) | {r['metrics_s']:.3f} "
             f"| {r['check_ms_per_step']:.2f} ({r['old_check_ms_per_step']:.2f}) "
@@ -226,11 +246,17 @@ def main() -> None:
     ap.add_argument("--million-steps", type=int, default=20)
     ap.add_argument("--k-max", type=int, default=20_000)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--forest-m", type=int, nargs="+", default=[1, 10, 100],
+                    help="the M whose leaders and forest are timed (the simulated M "
+                         "always)")
+    ap.add_argument("--old-every", type=int, default=100,
+                    help="time the old full check every this many steps")
     ap.add_argument("--scenario5", type=int, default=10, help="trials (0: skip)")
     ap.add_argument("--one", type=int, help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.one is not None:
-        print(json.dumps(one(a.one, a.k_max, a.million_steps, a.seed)))
+        print(json.dumps(one(a.one, a.k_max, a.million_steps, a.seed, a.old_every,
+                             a.forest_m)))
         return
     import rendezvous
 
@@ -243,10 +269,10 @@ def main() -> None:
         t = time.perf_counter()
         p = subprocess.run(
             [sys.executable, __file__, "--one", str(n), "--k-max", str(a.k_max),
-             "--million-steps", str(a.million_steps), "--seed", str(a.seed)],
-            capture_output=True, text=True)
+             "--million-steps", str(a.million_steps), "--seed", str(a.seed),
+             "--old-every", str(a.old_every), "--forest-m", *map(str, a.forest_m)],
+            stdout=subprocess.PIPE, text=True)
         if p.returncode:
-            print(p.stderr, file=sys.stderr)
             raise SystemExit(f"N = {n} failed")
         r = json.loads(p.stdout.strip().splitlines()[-1])
         rows.append(r)

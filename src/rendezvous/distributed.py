@@ -664,7 +664,8 @@ def _build(
     if n * n_edges > MAX_KNOWLEDGE_BITS:
         raise GraphTooLargeError(
             f"N * E = {n} * {n_edges} knowledge bits exceed the guard of "
-            f"{MAX_KNOWLEDGE_BITS} (1 GiB packed)"
+            f"{MAX_KNOWLEDGE_BITS} (1 GiB packed); algorithm1_figures gives the lossless "
+            "rounds and message counts without the lists"
         )
     # hop structure only: csgraph must not read an explicit zero weight as "no edge"
     hops = sp.csr_matrix((np.ones(indices.size), indices, indptr), shape=g.shape)
