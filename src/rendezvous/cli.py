@@ -562,7 +562,7 @@ def _parse_kill(values) -> dict:
 
 @app.command("ros2")
 def ros2(
-    scenario: str = typer.Argument(..., help="Scenario YAML file or preset name (Algorithm 2, no events)."),
+    scenario: str = typer.Argument(..., help="Scenario YAML file or preset name (Algorithm 2; scheduled events in lockstep only)."),
     seed: Optional[int] = typer.Option(None, "--seed", "-s", help="Override the scenario's seed."),
     lockstep: bool = typer.Option(False, "--lockstep", help="The world advances step k once it has every command of step k (the default)."),
     realtime: Optional[float] = typer.Option(None, "--realtime", help="Run the world on the wall clock at HZ: a late command is held (the robot keeps its last one) and counted."),
