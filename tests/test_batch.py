@@ -212,7 +212,7 @@ def test_batch_option_checked():
     for bad in ("0", "-2", "many", 0, True):
         with pytest.raises(ScenarioError, match="--batch must be"):
             check_batch(bad)
-    assert batch_sizes(50, "auto", 2, 60, 10000) == [25, 25]
+    assert batch_sizes(50, "auto", 2, 60, 10000) == [13, 13, 13, 11]  # two rounds of 2 jobs
     assert sum(batch_sizes(1001, "auto", 2, 30, 1000)) == 1001
     assert max(batch_sizes(1001, "auto", 2, 30, 1000)) * 30 <= 8192
     big = batch_sizes(1000, "auto", 2, 60, 10000)  # trajectory bytes bound the batch

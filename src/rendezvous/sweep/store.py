@@ -147,13 +147,16 @@ def batch_sizes(pending: int, batch, jobs: int, n_robots: int | None,
     """How ``pending`` trials of one grid point are cut into tasks.
 
     ``off``: one trial a task (sizes all 1).  A number: tasks of that many trials.
-    ``auto``: as few tasks as keep every worker busy, each at most
+    ``auto``: as few tasks as keep every worker busy for two rounds (so that trial files
+    arrive while the sweep runs, and a Ctrl-C keeps the finished rounds), each at most
     :func:`rendezvous.sim.batch.auto_batch` trials (robots and trajectory bytes bounded).
 
     Examples
     --------
     >>> batch_sizes(1000, "auto", 2, 30, 1000)
     [250, 250, 250, 250]
+    >>> batch_sizes(8, "auto", 2, 60, 10000), batch_sizes(50, "auto", 2, 60, 10000)
+    ([2, 2, 2, 2], [13, 13, 13, 11])
     >>> batch_sizes(5, 2, 1, 30), batch_sizes(3, "off", 4, 30)
     ([2, 2, 1], [1, 1, 1])
     """
@@ -165,7 +168,7 @@ def batch_sizes(pending: int, batch, jobs: int, n_robots: int | None,
         return [1] * pending
     if batch == "auto":
         cap = auto_batch(n_robots or 100, k_max or 1000)
-        tasks = max(min(jobs, pending), -(-pending // cap))
+        tasks = max(min(2 * jobs, pending), -(-pending // cap))
         tasks = -(-tasks // jobs) * jobs if tasks > jobs else tasks  # whole rounds of workers
         size = -(-pending // tasks)
     else:
