@@ -439,10 +439,28 @@ def _chunk_rows(chunk_size: int, n: int) -> int:
 
 
 def _evaluate(table, subsets, low, high, max_dist):
-    """Cost, group sizes and the two constraint masks of a chunk of subsets."""
-    slot, dist = _assign(table, subsets)
-    cost = dist.max(axis=1)
-    sizes = _group_sizes(slot, subsets.shape[1])
+    """Cost, group sizes and the two constraint masks of a chunk of subsets.
+
+    The same figures as :func:`_assign` + :func:`_group_sizes` (ties to the earlier
+    leader by the strict ``<``, R11; a leader in its own group), computed in the
+    ``(N, S)`` layout, where gathering a leader's column of ``T_b`` for every subset and
+    reducing over robots run on contiguous rows (about twice as fast for Scenario 2's
+    ``C(30, 3)`` subsets).  Every value is a copy or comparison of a table entry, so the
+    result is bit-identical to the ``(S, N)`` version (tests/test_batch_speed_paths.py).
+    """
+    s, m = subsets.shape
+    cols = np.ascontiguousarray(table.T)  # cols[robot, leader] = table[leader, robot]
+    dist = cols.take(subsets[:, 0], axis=1)  # (N, S)
+    slot = np.zeros(dist.shape, dtype=np.int8 if m < 127 else np.intp)
+    for j in range(1, m):
+        d = cols.take(subsets[:, j], axis=1)
+        closer = d < dist  # strict: ties stay with the earlier leader (R11)
+        dist = np.where(closer, d, dist)
+        slot += closer * (slot.dtype.type(j) - slot)
+    # A leader is the root of its own group even if another leader is at distance 0.
+    slot[subsets.T, np.arange(s)] = np.arange(m, dtype=slot.dtype)[:, None]
+    cost = dist.max(axis=0)
+    sizes = np.stack([np.count_nonzero(slot == j, axis=0) for j in range(m)], axis=1)
     eq10 = sizes.min(axis=1) >= low
     if high is not None:
         eq10 &= sizes.max(axis=1) <= high
@@ -451,23 +469,54 @@ def _evaluate(table, subsets, low, high, max_dist):
     return cost, sizes, eq10, eq11
 
 
+#: Most combination entries (``C(P, M) * M``) kept in :data:`_COMBINATIONS` per shape.
+_COMBINATION_CACHE_LIMIT = 1 << 20
+_COMBINATIONS: dict[tuple[int, int], np.ndarray] = {}
+
+
+def _combination_positions(p: int, m: int) -> np.ndarray | None:
+    """All ``M``-subsets of ``range(p)`` in lexicographic order, ``(C(p, m), m)``, cached.
+
+    A Monte-Carlo sweep selects leaders for every trial over the same pool size, so the
+    positions are enumerated once per process instead of once per trial; ``None`` when
+    the array would exceed :data:`_COMBINATION_CACHE_LIMIT` entries (then the caller
+    streams ``itertools.combinations``, in the same order).
+    """
+    key = (p, m)
+    got = _COMBINATIONS.get(key)
+    if got is None:
+        if math.comb(p, m) * m > _COMBINATION_CACHE_LIMIT:
+            return None
+        got = np.fromiter(itertools.chain.from_iterable(itertools.combinations(range(p), m)),
+                          dtype=np.intp).reshape(-1, m)
+        got.setflags(write=False)
+        _COMBINATIONS[key] = got
+    return got
+
+
 def _brute_force(table, pool, m, low, high, max_dist, chunk_size, progress=None):
     n = table.shape[0]
     rows = _chunk_rows(chunk_size, n)
     total = math.comb(len(pool), m)
-    combos = itertools.combinations(pool.tolist(), m)
+    positions = _combination_positions(len(pool), m)
+    combos = None if positions is not None else itertools.combinations(pool.tolist(), m)
     best_cost = math.inf
     best = None
     ties = 0
     evaluated = 0
     min_cost = math.inf
     while True:
-        flat = np.fromiter(
-            itertools.chain.from_iterable(itertools.islice(combos, rows)), dtype=np.intp
-        )
-        if flat.size == 0:
-            break
-        subsets = flat.reshape(-1, m)
+        if positions is not None:  # the same subsets in the same order, from the cache
+            subsets = pool[positions[evaluated : evaluated + rows]]
+            if len(subsets) == 0:
+                break
+        else:
+            flat = np.fromiter(
+                itertools.chain.from_iterable(itertools.islice(combos, rows)), dtype=np.intp
+            )
+            if flat.size == 0:
+                break
+            subsets = flat.reshape(-1, m)
         evaluated += len(subsets)
         if progress is not None:
             progress(evaluated, total, phase="leaders")

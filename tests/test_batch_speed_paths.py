@@ -1,0 +1,82 @@
+"""The sweep's fast paths give exactly what the paths they replace gave.
+
+Each test runs the fast path and the reference (the previous implementation, kept here or
+reached by switching the fast path off) on the same inputs and asserts equal arrays.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from rendezvous import leaders as L
+
+
+def _evaluate_reference(table, subsets, low, high, max_dist):
+    """The ``(S, N)`` evaluation of Algorithm 3 before the ``(N, S)`` rewrite."""
+    slot, dist = L._assign(table, subsets)
+    cost = dist.max(axis=1)
+    sizes = L._group_sizes(slot, subsets.shape[1])
+    eq10 = sizes.min(axis=1) >= low
+    if high is not None:
+        eq10 &= sizes.max(axis=1) <= high
+    eq11 = cost <= max_dist if max_dist is not None else np.ones(len(cost), dtype=bool)
+    return cost, sizes, eq10, eq11
+
+
+def _table(seed: int, n: int, symmetric: bool) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    # Few distinct values, so ties between leaders (R11) are frequent.
+    x = np.round(rng.random((n, n)) * 4)
+    t = x + x.T if symmetric else x
+    np.fill_diagonal(t, 0.0)
+    return t
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_evaluate_equals_reference(seed):
+    rng = np.random.default_rng(100 + seed)
+    n = int(rng.integers(4, 30))
+    m = int(rng.integers(1, min(n, 5) + 1))
+    table = _table(seed, n, symmetric=seed % 2 == 0)
+    subsets = np.array(list(itertools.combinations(range(n), m)), dtype=np.intp)
+    low, high = 2, (None if seed % 3 else n // 2)
+    max_dist = None if seed % 4 else 3.0
+    got = L._evaluate(table, subsets, low, high, max_dist)
+    want = _evaluate_reference(table, subsets, low, high, max_dist)
+    for g, w in zip(got, want):
+        assert g.dtype == w.dtype
+        np.testing.assert_array_equal(g, w)
+
+
+def test_evaluate_leader_at_distance_zero_keeps_its_own_group():
+    # Robots 0 and 1 coincide: each leader still roots its own group (R21).
+    table = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, 1.0], [1.0, 1.0, 0.0]])
+    subsets = np.array([[0, 1], [1, 2]], dtype=np.intp)
+    cost, sizes, _, _ = L._evaluate(table, subsets, 1, None, None)
+    np.testing.assert_array_equal(sizes, [[2, 1], [2, 1]])
+    np.testing.assert_array_equal(cost, [1.0, 0.0])
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_brute_force_cached_combinations_equal_streamed(seed, monkeypatch):
+    n, m = 14, 3
+    table = _table(seed, n, symmetric=True)
+    pool = np.sort(np.random.default_rng(seed).choice(n, 11, replace=False)).astype(np.intp)
+    cached = L._brute_force(table, pool, m, 2, 6, None, chunk_size=40)
+    monkeypatch.setattr(L, "_COMBINATION_CACHE_LIMIT", 0)
+    monkeypatch.setattr(L, "_COMBINATIONS", {})
+    streamed = L._brute_force(table, pool, m, 2, 6, None, chunk_size=40)
+    assert L._COMBINATIONS == {}  # the streamed path really ran
+    np.testing.assert_array_equal(cached[0], streamed[0])
+    np.testing.assert_array_equal(cached[2], streamed[2])
+    assert cached[1] == streamed[1] and cached[3:] == streamed[3:]
+
+
+def test_combination_positions_are_itertools_order():
+    got = L._combination_positions(7, 3)
+    assert got.tolist() == [list(c) for c in itertools.combinations(range(7), 3)]
+    assert L._combination_positions(7, 3) is got  # cached
+    assert not got.flags.writeable
