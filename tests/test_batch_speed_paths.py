@@ -80,3 +80,61 @@ def test_combination_positions_are_itertools_order():
     assert got.tolist() == [list(c) for c in itertools.combinations(range(7), 3)]
     assert L._combination_positions(7, 3) is got  # cached
     assert not got.flags.writeable
+
+
+# ------------------------------------------------------- Algorithm 1 at reset (lossless)
+
+
+def _random_graph(seed: int) -> "sp.csr_matrix":
+    import scipy.sparse as sp
+
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 45))
+    q = rng.random((n, 2)) * rng.uniform(2, 12)
+    d = np.hypot(*(q[:, None, :] - q[None, :, :]).transpose(2, 0, 1))
+    adj = (d < rng.uniform(0.5, 4)) & ~np.eye(n, dtype=bool)
+    r, c = np.nonzero(adj)
+    w = d[r, c]
+    if seed % 5 == 0 and w.size:
+        w[w < np.median(w)] = 0.0  # explicitly stored zero weights are edges too
+    g = sp.csr_matrix((w, (r, c)), shape=(n, n))
+    assert g.nnz == r.size  # the zero weights stay stored
+    return g
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_lossless_summary_equals_build_global_graph(seed):
+    from rendezvous.distributed import build_global_graph
+    from rendezvous.sim.algorithm1_summary import lossless_summary
+
+    g = _random_graph(seed)
+    want = build_global_graph(g, loss_probability=0.0).to_dict()
+    want.pop("seed")
+    got = lossless_summary(g)
+    assert list(got) == list(want)
+    assert got == want
+    assert all(type(got[k]) is type(want[k]) for k in want)
+
+
+def test_lossless_summary_declines_large_graphs():
+    import scipy.sparse as sp
+
+    from rendezvous.sim.algorithm1_summary import DENSE_LIMIT, lossless_summary
+
+    assert lossless_summary(sp.csr_matrix((DENSE_LIMIT + 1, DENSE_LIMIT + 1))) is None
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_engine_reset_summary_equals_simulated_algorithm1(seed):
+    from rendezvous.api import setup
+    from rendezvous.distributed import build_global_graph
+
+    st = setup("scenario2_m3", seed)
+    sim = st.simulation()
+    if not sim.use_algorithm1:
+        sim.use_algorithm1 = True
+        sim.reset()
+    want = build_global_graph(sim._current_graph(), loss_probability=0.0).to_dict()
+    want.pop("seed")
+    assert sim.log.algorithm1 == want
+    assert list(sim.log.algorithm1) == list(want)

@@ -623,6 +623,12 @@ class Simulation:
     def _run_algorithm1(self, graph) -> dict:
         from ..distributed import build_global_graph
 
+        if self.loss_probability == 0:  # the same dict from hop distances (small N)
+            from .algorithm1_summary import lossless_summary
+
+            d = lossless_summary(graph)
+            if d is not None:
+                return d
         res = build_global_graph(graph, loss_probability=self.loss_probability,
                                  seed=self._a1_rng)
         d = res.to_dict()
