@@ -138,3 +138,69 @@ def test_engine_reset_summary_equals_simulated_algorithm1(seed):
     want.pop("seed")
     assert sim.log.algorithm1 == want
     assert list(sim.log.algorithm1) == list(want)
+
+
+# ------------------------------------------- Algorithm 3: cheapest subsets evaluated first
+
+
+def _brute_force_reference(table, pool, m, low, high, max_dist, chunk_size):
+    """Algorithm 3 as before: every subset evaluated in full, chunk by chunk."""
+    n = table.shape[0]
+    rows = L._chunk_rows(chunk_size, n)
+    combos = itertools.combinations(pool.tolist(), m)
+    best_cost, best, ties, evaluated, min_cost = np.inf, None, 0, 0, np.inf
+    while True:
+        flat = np.fromiter(itertools.chain.from_iterable(itertools.islice(combos, rows)),
+                           dtype=np.intp)
+        if flat.size == 0:
+            break
+        subsets = flat.reshape(-1, m)
+        evaluated += len(subsets)
+        cost, sizes, eq10, eq11 = _evaluate_reference(table, subsets, low, high, max_dist)
+        min_cost = min(min_cost, float(cost.min()))
+        feasible = eq10 & eq11
+        if not feasible.any():
+            continue
+        c = float(cost[feasible].min())
+        if c > best_cost:
+            continue
+        hits = np.flatnonzero(feasible & (cost == c))
+        if c < best_cost:
+            best_cost, ties = c, 0
+            best = (subsets[hits[0]].copy(), sizes[hits[0]].copy())
+        ties += len(hits)
+    if best is None:
+        raise L.InfeasibleLeadersError(
+            L._infeasible_message(n, m, len(pool), low, high, max_dist, min_cost))
+    return best[0], best_cost, best[1], ties, evaluated
+
+
+def _outcome(fn, *args):
+    try:
+        return fn(*args)
+    except L.InfeasibleLeadersError as exc:
+        return ("infeasible", str(exc))
+
+
+@pytest.mark.parametrize("seed", range(60))
+def test_brute_force_equals_full_evaluation(seed):
+    rng = np.random.default_rng(1000 + seed)
+    n = int(rng.integers(3, 26))
+    m = int(rng.integers(1, min(n, 4) + 1))
+    table = _table(seed, n, symmetric=seed % 3 != 0)
+    if seed % 4 == 0:
+        table = np.round(table / 2)  # many zero and tied distances
+        np.fill_diagonal(table, 0.0)
+    pool = np.sort(rng.choice(n, int(rng.integers(m, n + 1)), replace=False)).astype(np.intp)
+    low = int(rng.integers(0, max(1, n // m) + 2))  # sometimes binding, sometimes infeasible
+    high = None if seed % 2 else int(rng.integers(max(1, n // m), n + 1))
+    max_dist = None if seed % 5 else float(rng.integers(1, 6))
+    chunk = int(rng.choice([7, 50, 65536]))  # several chunks, and one
+    args = (table, pool, m, low, high, max_dist, chunk)
+    got, want = _outcome(L._brute_force, *args), _outcome(_brute_force_reference, *args)
+    if isinstance(want[0], str) or isinstance(got[0], str):
+        assert got == want
+        return
+    np.testing.assert_array_equal(got[0], want[0])
+    np.testing.assert_array_equal(got[2], want[2])
+    assert got[1] == want[1] and got[3:] == want[3:]

@@ -469,6 +469,46 @@ def _evaluate(table, subsets, low, high, max_dist):
     return cost, sizes, eq10, eq11
 
 
+def _chunk_best(table, subsets, low, high, max_dist, bound):
+    """The best feasible subsets of a chunk, evaluating only the cheapest in full.
+
+    Costs first, for every subset (the maximum over robots of the minimum over leaders,
+    the same values as :func:`_evaluate`'s); then :func:`_evaluate` runs on the subsets in
+    increasing cost, in blocks that never split a cost level, up to ``bound`` (the best
+    cost of the earlier chunks) and ``T_D``.  The first block holding a feasible subset
+    holds every subset of cost below its best (none of the earlier blocks was feasible)
+    and every subset of that best cost, so its feasible subsets of least cost are the
+    chunk's, in lexicographic order: the same choice, ties and error message as
+    evaluating the whole chunk (tests/test_batch_speed_paths.py).
+
+    Returns ``(chunk's least cost, best feasible cost or inf, positions in the chunk of
+    the feasible subsets of that cost or None, group sizes of the first of them)``.
+    """
+    cols = np.ascontiguousarray(table.T)  # cols[robot, leader] = table[leader, robot]
+    dist = cols.take(subsets[:, 0], axis=1)  # (N, S)
+    for j in range(1, subsets.shape[1]):
+        np.minimum(dist, cols.take(subsets[:, j], axis=1), out=dist)
+    cost = dist.max(axis=0)
+    chunk_min = float(cost.min())
+    limit = bound if max_dist is None else min(bound, max_dist)
+    order = np.argsort(cost, kind="stable")
+    ranked = cost[order]
+    stop = int(np.searchsorted(ranked, limit, side="right"))  # cost <= limit
+    start, size = 0, 64
+    while start < stop:
+        end = min(stop, start + size)
+        end = int(np.searchsorted(ranked, ranked[end - 1], side="right"))  # whole level
+        idx = np.sort(order[start:end])
+        cst, sizes, eq10, eq11 = _evaluate(table, subsets[idx], low, high, max_dist)
+        feasible = eq10 & eq11
+        if feasible.any():
+            c = float(cst[feasible].min())
+            hit = np.flatnonzero(feasible & (cst == c))
+            return chunk_min, c, idx[hit], sizes[hit[0]]
+        start, size = end, size * 4
+    return chunk_min, math.inf, None, None
+
+
 #: Most combination entries (``C(P, M) * M``) kept in :data:`_COMBINATIONS` per shape.
 _COMBINATION_CACHE_LIMIT = 1 << 20
 _COMBINATIONS: dict[tuple[int, int], np.ndarray] = {}
@@ -520,18 +560,14 @@ def _brute_force(table, pool, m, low, high, max_dist, chunk_size, progress=None)
         evaluated += len(subsets)
         if progress is not None:
             progress(evaluated, total, phase="leaders")
-        cost, sizes, eq10, eq11 = _evaluate(table, subsets, low, high, max_dist)
-        min_cost = min(min_cost, float(cost.min()))
-        feasible = eq10 & eq11
-        if not feasible.any():
+        chunk_min, c, hits, sizes = _chunk_best(table, subsets, low, high, max_dist,
+                                                best_cost)
+        min_cost = min(min_cost, chunk_min)
+        if hits is None or c > best_cost:
             continue
-        c = float(cost[feasible].min())
-        if c > best_cost:
-            continue
-        hits = np.flatnonzero(feasible & (cost == c))
         if c < best_cost:  # the paper's strict '<': the first subset of the best cost stays
             best_cost, ties = c, 0
-            best = (subsets[hits[0]].copy(), sizes[hits[0]].copy())
+            best = (subsets[hits[0]].copy(), sizes.copy())
         ties += len(hits)
     if best is None:
         raise InfeasibleLeadersError(
