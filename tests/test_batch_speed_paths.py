@@ -204,3 +204,47 @@ def test_brute_force_equals_full_evaluation(seed):
     np.testing.assert_array_equal(got[0], want[0])
     np.testing.assert_array_equal(got[2], want[2])
     assert got[1] == want[1] and got[3:] == want[3:]
+
+
+# ---------------------------------------- the single-trial cluster stop's quick rejection
+
+
+def _cluster_case(seed: int):
+    rng = np.random.default_rng(5000 + seed)
+    n = int(rng.integers(2, 60))
+    spread = rng.uniform(0.2, 3.0)
+    q = rng.random((n, 2)) * spread
+    n_lead = int(rng.integers(1, min(n, 5) + 1))
+    leaders = rng.choice(n, n_lead, replace=False)
+    root = leaders[rng.integers(0, n_lead, n)]
+    counted = np.flatnonzero(~np.isin(np.arange(n), leaders) & (rng.random(n) < 0.9))
+    group = np.full(n, -1, dtype=np.intp)
+    group[counted] = root[counted]
+    lead = np.unique(root[counted])
+    group[lead] = lead
+    return q, counted, root[counted], float(rng.uniform(0.1, 0.6)), group
+
+
+def test_cluster_met_equals_component_labels():
+    from rendezvous.sim.meeting import cluster_met, contact_labels, radially_apart
+
+    outcomes, rejected = set(), 0
+    for seed in range(300):
+        q, counted, croot, contact, group = _cluster_case(seed)
+        lab = contact_labels(q, contact, group)
+        want = bool((lab[counted] == lab[croot]).all()) if counted.size else True
+        assert cluster_met(q, counted, croot, contact, group) == want
+        if counted.size and radially_apart(q, counted, croot, contact, group):
+            assert not want  # a rejection is never wrong
+            rejected += 1
+        outcomes.add(want)
+    assert outcomes == {True, False} and 20 < rejected
+
+
+def test_radial_rejection_declines_groups_it_does_not_describe():
+    from rendezvous.sim.meeting import radially_apart
+
+    q = np.array([[0.0, 0.0], [5.0, 0.0]])
+    # robot 1 counted under leader 0 but grouped elsewhere: not settled here
+    assert not radially_apart(q, np.array([1]), np.array([0]), 0.25, np.array([0, 1]))
+    assert radially_apart(q, np.array([1]), np.array([0]), 0.25, np.array([0, 0]))

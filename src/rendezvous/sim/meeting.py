@@ -164,8 +164,49 @@ def cluster_met(q: np.ndarray, counted: np.ndarray, counted_root: np.ndarray,
     """
     if not counted.size:
         return True
+    if radially_apart(q, counted, counted_root, contact, group):
+        return False
     lab = contact_labels(q, contact, group)
     return bool((lab.take(counted) == lab.take(counted_root)).all())
+
+
+#: Margin (m) of the radial-gap rejection against rounding (it only rejects certain cuts).
+RADIAL_MARGIN = 1e-9
+
+
+def radially_apart(q: np.ndarray, counted: np.ndarray, counted_root: np.ndarray,
+                   contact: float, group: np.ndarray) -> bool:
+    """Whether some counted robot is certainly cut off from its leader: an exact, cheap
+    rejection before :func:`contact_labels` (the one the batched engine makes,
+    :meth:`rendezvous.sim.batch.BatchSimulation._clusters`).
+
+    A contact (distance ``< contact``) inside a group changes the distance to the
+    group's leader by less than ``contact`` (triangle inequality), so if a group's
+    members' sorted distances to their leader (from 0, the leader's own) jump by
+    ``contact`` or more (plus :data:`RADIAL_MARGIN` against rounding), no member beyond
+    the jump reaches the leader.  ``True`` when a counted robot lies beyond such a jump;
+    ``False`` means "not settled" (and always when ``group`` does not hold each counted
+    robot in its leader's group and each leader in its own, where the argument does not
+    apply).  Parameters as :func:`cluster_met`.
+    """
+    lead = np.unique(counted_root)
+    if not (np.array_equal(group.take(counted), counted_root)
+            and np.array_equal(group.take(lead), lead)):
+        return False
+    mem = np.flatnonzero(group >= 0)
+    g = group.take(mem)
+    e = q.take(mem, axis=0) - q.take(g, axis=0)
+    d = np.sqrt(e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1])
+    order = np.lexsort((d, g))
+    gs, ds = g.take(order), d.take(order)
+    cut = (gs[1:] == gs[:-1]) & (np.diff(ds) >= float(contact) + RADIAL_MARGIN)
+    if not cut.any():
+        return False
+    reach = np.full(q.shape[0], np.inf)  # per leader: the nearest distance beyond a jump
+    np.minimum.at(reach, gs[1:][cut], ds[1:][cut])
+    dc = np.full(q.shape[0], -1.0)
+    dc[mem] = d
+    return bool((dc.take(counted) >= reach.take(counted_root)).any())
 
 
 @dataclass(frozen=True)
