@@ -15,7 +15,9 @@ Three methods compute the same answer:
     a few at a time, keeping only each row's maximum, so memory stays ``O(chunk N)``
     instead of the ``N x N`` table.
 ``brute_force``
-    The paper's Algorithm 3: every ``M``-subset of the pool, evaluated in vectorized chunks.
+    The paper's Algorithm 3: every ``M``-subset of the pool, in vectorized chunks: the
+    Eq. (9) cost of each first, then the group sizes and Eq. (10)-(11) only of the
+    cheapest, in increasing cost until a feasible one (the same optimum and ties).
 ``exact``
     A branch-and-bound search on the Eq. (9) cost read as a vertex ``M``-center cost on the
     graph metric.  For a radius ``r`` a subset has cost ``<= r`` iff every robot lies within
