@@ -165,6 +165,33 @@ def test_tree_check_equals_full_check_on_random_trees_and_motion(obstacles):
             assert np.array_equal(got, connectivity_at(traj[t], root, leaders, 0.8, obstacles))
 
 
+@pytest.mark.parametrize("obstacles", [None, WALL], ids=["open", "wall"])
+def test_full_count_of_the_uncertified_groups_only_equals_the_full_count(obstacles):
+    """The live check counts components only among the uncertified groups' robots: the
+    same answer as over all robots, also with orphans, a leader whose root is another
+    group's and groups with no members."""
+    from rendezvous.metrics import _connectivity_of_groups
+
+    rng = np.random.default_rng(11)
+    for trial in range(200):
+        n = int(rng.integers(3, 40))
+        m = int(rng.integers(1, min(n, 6) + 1))
+        q = rng.uniform(-1.2, 1.2, (n, 2))
+        leaders = rng.choice(n, m, replace=False)
+        root = leaders[rng.integers(0, m, n)]
+        root[leaders] = leaders
+        if trial % 4 == 0:
+            root[rng.integers(0, n)] = -1
+        if trial % 5 == 0 and m > 1:
+            root[leaders[0]] = leaders[1]
+        full = connectivity_at(q, root, leaders, 0.8, obstacles)
+        ask = rng.random(m) < 0.5
+        known = rng.random(m) < 0.5
+        got = _connectivity_of_groups(q, root, leaders, ask, 0.8, obstacles, known)
+        assert np.array_equal(got[ask], full[ask]), trial
+        assert np.array_equal(got[~ask], known[~ask])
+
+
 def test_tree_check_on_a_hierarchical_run_needs_no_full_count():
     st = rv.setup("scenario2_m3", seed=0)
     sim = st.simulation()

@@ -608,4 +608,28 @@ class LiveConnectivity:
         if ok.all():
             return ok
         self.full_checks += 1
-        return connectivity_at(q, root, leaders, self.r, self.obstacles)
+        return _connectivity_of_groups(q, np.asarray(root), np.asarray(leaders), ~ok, self.r,
+                                       self.obstacles, ok)
+
+
+def _connectivity_of_groups(q, root, leaders, ask, r, obstacles, known):
+    """:func:`connectivity_at` for the groups ``ask`` only (the rest: ``known``).
+
+    A group's induced sensing graph holds only its own members' edges, so the full
+    component count restricted to the members of the asked groups (and their leaders)
+    gives the same answer for them as over all robots: the disk graph of the certified
+    groups (a gathered swarm's largest part) is never built.
+    """
+    n = q.shape[0]
+    want = np.zeros(n, dtype=bool)
+    want[leaders[ask]] = True
+    member = (root >= 0) & want[np.where(root >= 0, root, 0)]
+    member[leaders[ask]] = True
+    sub = np.flatnonzero(member)
+    pos = np.full(n, -1, dtype=np.intp)
+    pos[sub] = np.arange(sub.size)
+    rs = root[sub]
+    root_sub = np.where(rs >= 0, pos[np.where(rs >= 0, rs, 0)], -1)
+    out = np.array(known, dtype=bool, copy=True)
+    out[ask] = _connectivity_sparse(q[sub], root_sub, pos[leaders[ask]], r, obstacles)
+    return out
