@@ -105,7 +105,7 @@ def _random_graph(seed: int) -> "sp.csr_matrix":
 @pytest.mark.parametrize("seed", range(40))
 def test_lossless_summary_equals_build_global_graph(seed):
     from rendezvous.distributed import build_global_graph
-    from rendezvous.sim.algorithm1_summary import lossless_summary
+    from rendezvous.distributed import lossless_summary
 
     g = _random_graph(seed)
     want = build_global_graph(g, loss_probability=0.0).to_dict()
@@ -119,7 +119,7 @@ def test_lossless_summary_equals_build_global_graph(seed):
 def test_lossless_summary_declines_large_graphs():
     import scipy.sparse as sp
 
-    from rendezvous.sim.algorithm1_summary import DENSE_LIMIT, lossless_summary
+    from rendezvous.distributed import DENSE_LIMIT, lossless_summary
 
     assert lossless_summary(sp.csr_matrix((DENSE_LIMIT + 1, DENSE_LIMIT + 1))) is None
 

@@ -122,6 +122,7 @@ __all__ = [
     "build_global_graph",
     "Algorithm1Figures",
     "algorithm1_figures",
+    "lossless_summary",
     "local_lists",
     "InvalidGraphError",
     "GraphTooLargeError",
@@ -971,3 +972,74 @@ def _csr_span(indptr, rows):
         return np.empty(0, dtype=np.intp)
     start = np.repeat(indptr[rows] - np.concatenate([[0], np.cumsum(lens)[:-1]]), lens)
     return start + np.arange(int(lens.sum()))
+
+
+#: Largest ``N`` :func:`lossless_summary` summarizes from the dense ``N x N`` hop table (else the simulation runs).
+DENSE_LIMIT = 512
+
+
+def lossless_summary(graph) -> dict | None:
+    """``build_global_graph(graph).to_dict()`` without ``seed``, or ``None`` if too large.
+
+    Without message loss every figure of :meth:`GraphBuildResult.to_dict` is a function of
+    the hop distances: ``complete_round[i]`` is the largest ``min(d(i, u), d(i, v))`` over
+    the edges ``(u, v)`` of ``i``'s component, ``rounds_to_complete`` its maximum,
+    ``rounds_to_detect`` one more quiet round (R20), ``messages = sum_i deg(i)
+    (complete_round[i] + 1)`` over robots with neighbours and ``edge_records = sum_i deg(i)
+    E_i``.  For the few tens of robots of a Monte-Carlo trial (the engine's reset) one
+    :func:`scipy.sparse.csgraph.shortest_path` call gives them all, several times faster
+    than simulating the rounds; :func:`algorithm1_figures` computes the same figures for
+    large swarms without the dense table.  The dicts are equal
+    (tests/test_batch_speed_paths.py).
+
+    Parameters
+    ----------
+    graph : (N, N) scipy.sparse matrix
+        The engine's symmetric sensing graph (valid: no self-loops, finite weights >= 0;
+        an explicitly stored entry is an edge, as in :func:`build_global_graph`).
+
+    Returns
+    -------
+    dict or None
+        The same keys, values and order as the simulated summary, or ``None`` when
+        ``N > DENSE_LIMIT`` (the caller then runs :func:`build_global_graph`).
+    """
+    n = graph.shape[0]
+    if n == 0 or n > DENSE_LIMIT:
+        return None
+    g = sp.csr_matrix(graph, dtype=np.float64, copy=True)
+    g.sum_duplicates()
+    indptr, cols = g.indptr, g.indices
+    deg = np.diff(indptr).astype(np.int64)
+    rows = np.repeat(np.arange(n), deg)
+    hops = sp.csr_matrix((np.ones(cols.size), cols, indptr), shape=(n, n))
+    n_comp, component = csgraph.connected_components(hops, directed=False)
+    d = csgraph.shortest_path(hops, directed=False, unweighted=True)
+    upper = rows < cols  # each undirected edge once
+    u, v = rows[upper], cols[upper]
+    n_edges = int(u.size)
+    if n_edges:
+        near = np.minimum(d[:, u], d[:, v])  # (N, E); inf for edges of other components
+        near[~np.isfinite(near)] = -1
+        complete = np.maximum(near.max(axis=1), 0).astype(np.int64)
+    else:
+        complete = np.zeros(n, dtype=np.int64)
+    finite = np.isfinite(d)
+    hop_diameter = int(d[finite].max()) if finite.any() else 0
+    comp_edges = np.bincount(component[u], minlength=n_comp)
+    has = deg > 0
+    rounds = int(complete.max())
+    return {
+        "n_robots": int(n),
+        "n_edges": n_edges,
+        "n_components": int(n_comp),
+        "hop_diameter": hop_diameter,
+        "rounds_to_complete": rounds,
+        "rounds_to_detect": rounds + 1,
+        "messages": int((deg[has] * (complete[has] + 1)).sum()),
+        "edge_records": int((deg * comp_edges[component]).sum()),
+        "retransmissions": 0,
+        "retransmitted_records": 0,
+        "dropped_messages": 0,
+        "loss_probability": 0.0,
+    }

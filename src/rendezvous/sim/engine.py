@@ -621,11 +621,9 @@ class Simulation:
         return _csr_from_edges(n, e, w)
 
     def _run_algorithm1(self, graph) -> dict:
-        from ..distributed import build_global_graph
+        from ..distributed import build_global_graph, lossless_summary
 
         if self.loss_probability == 0:  # the same dict from hop distances (small N)
-            from .algorithm1_summary import lossless_summary
-
             d = lossless_summary(graph)
             if d is not None:
                 return d
