@@ -266,12 +266,7 @@ class RosTransport(Controller):
             self.off |= leaving
             self.pub_tick.publish(self._I32(data=[k, A1, 0, len(heads), *sorted(heads)]))
             alive = self._alive()
-            rnd, heads = 0, self._round((k, A1, 0))
-            while not all(heads[i][0] for i in alive):
-                self.pub_tick.publish(self._I32(data=[k, A1, rnd + 1, len(heads), *sorted(heads)]))
-                rnd += 1
-                heads = self._round((k, A1, rnd))
-            self.pub_tick.publish(self._I32(data=[k, P1, 0, len(heads), *sorted(heads)]))
+            rnd, heads = self._algorithm1_rounds(k, alive)
             self.regenerations.append((k, rnd))
             parent, root = w.parent.copy(), w.root.copy()
             for i in alive:
@@ -293,12 +288,7 @@ class RosTransport(Controller):
         if a1:
             if len(a1) != len(alive):
                 raise RendezvousError(f"ROS 2 world: the robots disagree on a fault at step {k}")
-            rnd, heads = 0, self._round((k, A1, 0))
-            while not all(heads[i][0] for i in alive):
-                self.pub_tick.publish(self._I32(data=[k, A1, rnd + 1, len(heads), *sorted(heads)]))
-                rnd += 1
-                heads = self._round((k, A1, rnd))
-            self.pub_tick.publish(self._I32(data=[k, P1, 0, len(heads), *sorted(heads)]))
+            rnd, heads = self._algorithm1_rounds(k, alive)
             if not self._started:
                 self.algorithm1_rounds = rnd
             else:  # a rebuild after a fault: the trees the robots now hold
@@ -317,6 +307,18 @@ class RosTransport(Controller):
                 w._refresh_masks()
         self._started = True
         return self._control_round(k, t0)
+
+    def _algorithm1_rounds(self, k: int, alive):
+        """Algorithm 1's flooding rounds of step ``k``, each released by a tick, until
+        every alive robot reports its list complete; then the tick that starts the trees
+        (P1).  Returns the last round and the robots' last heads."""
+        rnd, heads = 0, self._round((k, A1, 0))
+        while not all(heads[i][0] for i in alive):
+            self.pub_tick.publish(self._I32(data=[k, A1, rnd + 1, len(heads), *sorted(heads)]))
+            rnd += 1
+            heads = self._round((k, A1, rnd))
+        self.pub_tick.publish(self._I32(data=[k, P1, 0, len(heads), *sorted(heads)]))
+        return rnd, heads
 
     def _control_round(self, k: int, t0: float) -> Command:
         w = self.world
