@@ -35,7 +35,8 @@ Phases
 The check columns: the live Theorem 2 check's mean time per step as measured in the run,
 beside the old check (one sparse disk graph and component count per step,
 ``connectivity_at``, which ran only up to 5,000 robots) timed in the same run every
-``--old-every`` steps (not counted in ``simulate``).  Both grow as the robots gather:
+``--old-every`` steps (not counted in ``simulate``) up to ``--old-up-to`` robots
+(10,000), and above that once, on the gathered swarm at the end.  Both grow as the robots gather:
 the disk graph of a converged group of ``n`` robots has ``n^2 / 2`` edges.
 
 ``--scenario5`` (default on) also times 10 Scenario 5 trials: the post-run connectivity
@@ -71,7 +72,7 @@ def _note(n: int, phase: str, out: dict) -> None:
 
 
 def one(n: int, k_max: int, million_steps: int, seed: int, old_every: int,
-        forest_ms=(1, 10, 100)) -> dict:
+        forest_ms=(1, 10, 100), old_up_to: int = 10_000) -> dict:
     """Run every phase for ``n`` robots in this process and return the figures."""
     from rendezvous.controllers import Hierarchical
     from rendezvous.deployment import jittered_grid
@@ -154,6 +155,8 @@ def one(n: int, k_max: int, million_steps: int, seed: int, old_every: int,
 
     live.check = timed
     old = []  # the old check (full disk graph), timed every old_every steps
+    if n > old_up_to:  # above this, timed once, on the gathered swarm at the end
+        old_every = 1 << 62
     t = time.perf_counter()
     while not (sim.terminated or sim.truncated):
         sim._advance()
@@ -251,12 +254,16 @@ def main() -> None:
                          "always)")
     ap.add_argument("--old-every", type=int, default=100,
                     help="time the old full check every this many steps")
+    ap.add_argument("--old-up-to", type=int, default=10_000,
+                    help="sample the old check during the run only up to this N (above "
+                         "it, one sample at the end: at 1e5 the samples cost more than "
+                         "the run)")
     ap.add_argument("--scenario5", type=int, default=10, help="trials (0: skip)")
     ap.add_argument("--one", type=int, help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.one is not None:
         print(json.dumps(one(a.one, a.k_max, a.million_steps, a.seed, a.old_every,
-                             a.forest_m)))
+                             a.forest_m, a.old_up_to)))
         return
     import rendezvous
 
@@ -270,7 +277,8 @@ def main() -> None:
         p = subprocess.run(
             [sys.executable, __file__, "--one", str(n), "--k-max", str(a.k_max),
              "--million-steps", str(a.million_steps), "--seed", str(a.seed),
-             "--old-every", str(a.old_every), "--forest-m", *map(str, a.forest_m)],
+             "--old-every", str(a.old_every), "--old-up-to", str(a.old_up_to),
+             "--forest-m", *map(str, a.forest_m)],
             stdout=subprocess.PIPE, text=True)
         if p.returncode:
             raise SystemExit(f"N = {n} failed")

@@ -247,20 +247,31 @@ def test_compare_batched_equals_off():
         _same(res, on.examples[key])
 
 
-def test_write_trials_same_bytes_as_atomic_json(tmp_path):
-    from rendezvous.io import atomic_write_json
-    from rendezvous.sweep.store import write_trials
+def test_write_trials_files_read_back_as_atomic_json(tmp_path):
+    import json
 
-    recs = [(f"t{i}.json", {"status": "ok", "seed": i, "lyapunov": [0.5, 0.25]}) for i in range(5)]
+    from rendezvous.io import atomic_write_json
+    from rendezvous.sweep.store import record_text, write_trials
+
+    recs = [(f"t{i}.json", {"status": "ok", "seed": i, "lyapunov": [0.5, 0.25, 1e-300],
+                            "x": None, "nan": float("nan"), "deep": {"a": [[1, 2], []]},
+                            "text": "é \"q\""})
+            for i in range(5)]
     write_trials(tmp_path / "a", recs)
     for name, rec in recs:
         atomic_write_json(tmp_path / "b" / name, rec)
-        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
+        got = (tmp_path / "a" / name).read_text()
+        assert got == record_text(rec)
+        # the same record as the indented text, NaN included (compared as text)
+        assert json.dumps(json.loads(got)) == json.dumps(json.loads((tmp_path / "b" / name).read_text()))
+        assert json.dumps(json.loads(got)) == json.dumps(rec)
         assert (tmp_path / "a" / name).stat().st_mode == (tmp_path / "b" / name).stat().st_mode
+        assert got.count("\n") == len(rec) + 2  # one top-level key a line
     assert sorted(p.name for p in (tmp_path / "a").iterdir()) == [n for n, _ in recs]
     with pytest.raises(TypeError):  # a record that cannot be written leaves no temporary file
         write_trials(tmp_path / "c", [("x.json", {"a": 1}), ("y.json", {"b": object()})])
     assert not list((tmp_path / "c").iterdir())
+    assert json.loads(record_text({})) == {}
 
 
 def test_compaction_keeps_each_trial_exact():

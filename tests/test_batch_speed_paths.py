@@ -183,9 +183,38 @@ def _outcome(fn, *args):
 
 
 @pytest.mark.parametrize("seed", range(60))
+def test_cover_bits_costs_equal_max_of_min(seed):
+    """The bit-mask costs (tables of <= 64 robots) are the max-of-min values, exactly:
+    random, tied and zero distances, 1 to 5 leaders, up to 64 robots."""
+    rng = np.random.default_rng(7000 + seed)
+    n = int(rng.choice([2, 3, 5, 17, 30, 63, 64])) if seed % 3 else int(rng.integers(2, 65))
+    table = _table(seed, n, symmetric=seed % 2 == 0)  # few distinct values: many ties
+    if seed % 4 == 1:  # continuous distances
+        table = rng.random((n, n)) * 5.0
+        np.fill_diagonal(table, 0.0)
+    assert L._CoverBits.applies(table)
+    m = int(rng.integers(1, min(n, 5) + 1))
+    subsets = np.stack([rng.choice(n, m, replace=False) for _ in range(300)])
+    want = table[subsets].min(axis=1).max(axis=1)
+    got = L._CoverBits(table).costs(subsets)
+    assert got.dtype == want.dtype and np.array_equal(got, want)
+
+
+def test_cover_bits_declines_what_it_cannot_describe():
+    t = _table(0, 65, symmetric=True)
+    assert not L._CoverBits.applies(t)  # over 64 robots
+    t = _table(1, 10, symmetric=True)
+    t[0, 1] = np.inf
+    assert not L._CoverBits.applies(t)
+    t = _table(2, 10, symmetric=True)
+    t[0, 0] = -0.0
+    assert not L._CoverBits.applies(t)
+
+
+@pytest.mark.parametrize("seed", range(60))
 def test_brute_force_equals_full_evaluation(seed):
     rng = np.random.default_rng(1000 + seed)
-    n = int(rng.integers(3, 26))
+    n = int(rng.integers(3, 26)) if seed % 6 else int(rng.choice([40, 64, 70]))
     m = int(rng.integers(1, min(n, 4) + 1))
     table = _table(seed, n, symmetric=seed % 3 != 0)
     if seed % 4 == 0:

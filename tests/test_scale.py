@@ -35,7 +35,8 @@ def _full_and_tree(sim):
     k = log.steps
     traj = log.trajectory[: k + 1]
     hist = parent_history(log.initial_parent, log.regen_log, log.handovers, k)
-    assert np.array_equal(hist, sim.parent_history())
+    assert np.array_equal(hist, _parent_history_loop(log.initial_parent, log.regen_log,
+                                                     log.handovers, k))
     full = group_connectivity_segments(traj, log.membership, log.sensing_range, log.obstacles)
     tree = group_connectivity_tree(traj, hist, log.membership, log.sensing_range,
                                    log.obstacles)
@@ -44,6 +45,43 @@ def _full_and_tree(sim):
     uncertified = _steps_to_check(traj[k0:k1], hist[k0:k1], root, leaders,
                                   log.sensing_range, log.obstacles).size
     return full, tree, uncertified
+
+
+def _parent_history_loop(initial_parent, regen_log, handovers, steps):
+    """The step-by-step replay that :func:`parent_history` vectorizes (the reference)."""
+    hist = np.empty((steps + 1, len(initial_parent)), dtype=np.intp)
+    hist[0] = initial_parent
+    changes = {}
+    for k, r, _, new in list(regen_log) + list(handovers):  # regenerations first
+        changes.setdefault(int(k), []).append((r, new))
+    for k in range(1, steps + 1):
+        hist[k] = hist[k - 1]
+        for r, new in changes.get(k, ()):
+            for rr, nn in zip(np.atleast_1d(r), np.broadcast_to(new, np.shape(np.atleast_1d(r)))):
+                hist[k, rr] = nn  # one by one: a robot repeated in an entry, the last wins
+    return hist
+
+
+def test_parent_history_equals_step_by_step_replay():
+    """Random logs with repeated robots within a step, both logs at one step, changes
+    at step 0 and past the end (ignored), and empty logs."""
+    rng = np.random.default_rng(12)
+    for trial in range(300):
+        n = int(rng.integers(1, 12))
+        steps = int(rng.integers(0, 25))
+        p0 = rng.integers(-1, n, n)
+        logs = []
+        for _ in range(2):
+            c = int(rng.integers(0, 30)) if trial % 7 else 0
+            log = []
+            for _ in range(c):  # scalar entries, and array entries as the engine logs
+                k, w = int(rng.integers(0, steps + 3)), int(rng.integers(1, 4))
+                r, new = rng.integers(0, n, w), rng.integers(-1, n, w)
+                log.append((k, r, r * 0 - 5, new) if rng.random() < 0.5 else
+                           (k, int(r[0]), -5, int(new[0])))
+            logs.append(log)
+        got = parent_history(p0, logs[0], logs[1], steps)
+        assert np.array_equal(got, _parent_history_loop(p0, logs[0], logs[1], steps))
 
 
 CONTROLLERS = {

@@ -144,19 +144,27 @@ def _fmt_seconds(t: float) -> str:
     return f"{t / 86400:.0f} days"
 
 
+#: Tables of at most this many entries are computed in one Dijkstra call.
+_SMALL_TABLE = 65_536
+
+
 def _dijkstra_rows(graph, sources: np.ndarray, *, progress=None, time_limit: float,
                    what: str, advice: str):
     """Yield ``(start, rows)`` chunks of Dijkstra rows from ``sources``, in order.
 
     The first row is timed alone; when the estimate for all rows exceeds ``time_limit``
     a :class:`ScenarioError` naming ``what`` and ``advice`` is raised before the rest.
-    Chunks then aim at :data:`_ROW_CHUNK_SECONDS` each, within ``_CHUNK_ELEMENTS``.
+    Chunks then aim at :data:`_ROW_CHUNK_SECONDS` each, within ``_CHUNK_ELEMENTS``.  A
+    table of at most :data:`_SMALL_TABLE` entries comes in one call, and its measured
+    time is held against ``time_limit`` in the same way.
     """
     g = sp.csr_matrix(graph)
     n = g.shape[0]
     k = len(sources)
     cap = max(1, _CHUNK_ELEMENTS // max(n, 1))
-    done, size = 0, 1
+    # a small table in one call (timed as a whole, against the same limit): the first
+    # row alone would cost a call of its own for every trial of a Monte-Carlo sweep
+    done, size = 0, (k if k * n <= _SMALL_TABLE else 1)
     if progress is not None:
         progress(0, k, phase="leaders")
     while done < k:
@@ -165,7 +173,7 @@ def _dijkstra_rows(graph, sources: np.ndarray, *, progress=None, time_limit: flo
         rows = np.atleast_2d(csgraph.dijkstra(g, directed=False, indices=idx))
         per_row = max((time.perf_counter() - t0) / len(idx), 1e-9)
         if done == 0:
-            estimate = per_row * k
+            estimate = per_row * k  # measured, when all rows came at once
             if estimate > time_limit:
                 raise ScenarioError(
                     f"{what} needs {k:,} Dijkstra runs on N = {n:,} robots, about "
@@ -471,11 +479,68 @@ def _evaluate(table, subsets, low, high, max_dist):
     return cost, sizes, eq10, eq11
 
 
-def _chunk_best(table, subsets, low, high, max_dist, bound):
+class _CoverBits:
+    """Each subset's Eq. (9) cost by bit masks, for tables of at most 64 robots.
+
+    The cost of a subset, the largest distance from a robot to its nearest leader, is an
+    entry of the table.  With the distinct entries ``v_0 < v_1 < ...`` and
+    ``cover[l, t]``, the bit mask of the robots within ``v_t`` of leader ``l``, a subset
+    costs at most ``v_t`` exactly when its leaders' masks together cover every robot:
+    one OR per leader on a 64-bit word instead of a minimum over ``N`` robots.  Every
+    subset's cost is then found by a binary search over ``t`` (about ``log2`` of the
+    number of distinct entries; all subsets at once), and it is that entry itself, so
+    the costs equal the maximum-of-minimum values bit for bit
+    (tests/test_batch_speed_paths.py).
+    """
+
+    def __init__(self, table: np.ndarray):
+        rows, n = table.shape
+        self.values = np.unique(table)  # sorted, distinct
+        level = np.searchsorted(self.values, table)  # each entry's own index, exact
+        cover = np.zeros((rows, self.values.size), dtype=np.uint64)
+        bit = np.left_shift(np.uint64(1), np.arange(n, dtype=np.uint64))
+        np.bitwise_or.at(cover, (np.repeat(np.arange(rows), n), level.ravel()),
+                         np.tile(bit, rows))
+        self.cover = np.bitwise_or.accumulate(cover, axis=1)  # within v_t, not only at it
+        self.full = np.uint64((1 << n) - 1) if n < 64 else np.uint64(0xFFFFFFFFFFFFFFFF)
+
+    @staticmethod
+    def applies(table: np.ndarray) -> bool:
+        """At most 64 robots, finite entries and no ``-0.0`` (a cost read from
+        ``np.unique`` is then the very entry the maximum-of-minimum would give)."""
+        return (table.shape[1] <= 64 and table.size > 0 and bool(np.isfinite(table).all()) and not bool(np.signbit(table).any()))
+
+    def levels(self, subsets: np.ndarray) -> np.ndarray:
+        """``(S,)`` int16: each ``(S, M)`` subset's cost as its index into ``values``
+        (the subsets are rows of the table; at most 4,096 distinct values)."""
+        v = self.values.size
+        flat = self.cover.ravel()
+        base = [np.ascontiguousarray(subsets[:, j]) * v for j in range(subsets.shape[1])]
+        # the number of levels that do not cover (the cost's level), bit by bit from the
+        # top: a loop over the bits of v, not over subsets
+        pos = np.zeros(subsets.shape[0], dtype=np.intp)
+        top = v - 1
+        step = 1 << max(0, top.bit_length() - 1) if top else 0
+        while step:
+            t = np.minimum(pos + (step - 1), top)
+            acc = flat.take(base[0] + t)
+            for b in base[1:]:  # a loop over the M leaders
+                acc |= flat.take(b + t)
+            pos += (acc != self.full) * step
+            step >>= 1
+        return np.minimum(pos, top).astype(np.int16)
+
+    def costs(self, subsets: np.ndarray) -> np.ndarray:
+        """``(S,)`` costs of the ``(S, M)`` subsets."""
+        return self.values[self.levels(subsets)]
+
+
+def _chunk_best(table, subsets, low, high, max_dist, bound, bits=None):
     """The best feasible subsets of a chunk, evaluating only the cheapest in full.
 
     Costs first, for every subset (the maximum over robots of the minimum over leaders,
-    the same values as :func:`_evaluate`'s); then :func:`_evaluate` runs on the subsets in
+    the same values as :func:`_evaluate`'s; by :class:`_CoverBits` when ``bits`` is
+    given); then :func:`_evaluate` runs on the subsets in
     increasing cost, in blocks that never split a cost level, up to ``bound`` (the best
     cost of the earlier chunks) and ``T_D``.  The first block holding a feasible subset
     holds every subset of cost below its best (none of the earlier blocks was feasible)
@@ -486,14 +551,21 @@ def _chunk_best(table, subsets, low, high, max_dist, bound):
     Returns ``(chunk's least cost, best feasible cost or inf, positions in the chunk of
     the feasible subsets of that cost or None, group sizes of the first of them)``.
     """
-    cols = np.ascontiguousarray(table.T)  # cols[robot, leader] = table[leader, robot]
-    dist = cols.take(subsets[:, 0], axis=1)  # (N, S)
-    for j in range(1, subsets.shape[1]):
-        np.minimum(dist, cols.take(subsets[:, j], axis=1), out=dist)
-    cost = dist.max(axis=0)
+    if bits is not None:  # small tables: bit masks (the same values)
+        level = bits.levels(subsets)
+        cost = bits.values[level]
+        # the same order as a stable sort of the costs (levels are in cost order), by
+        # the radix sort numpy uses for 16-bit keys
+        order = np.argsort(level, kind="stable")
+    else:
+        cols = np.ascontiguousarray(table.T)  # cols[robot, leader] = table[leader, robot]
+        dist = cols.take(subsets[:, 0], axis=1)  # (N, S)
+        for j in range(1, subsets.shape[1]):
+            np.minimum(dist, cols.take(subsets[:, j], axis=1), out=dist)
+        cost = dist.max(axis=0)
+        order = np.argsort(cost, kind="stable")
     chunk_min = float(cost.min())
     limit = bound if max_dist is None else min(bound, max_dist)
-    order = np.argsort(cost, kind="stable")
     ranked = cost[order]
     stop = int(np.searchsorted(ranked, limit, side="right"))  # cost <= limit
     start, size = 0, 64
@@ -547,6 +619,7 @@ def _brute_force(table, pool, m, low, high, max_dist, chunk_size, progress=None)
     ties = 0
     evaluated = 0
     min_cost = math.inf
+    bits = _CoverBits(table) if m > 1 and _CoverBits.applies(table) else None
     while True:
         if positions is not None:  # the same subsets in the same order, from the cache
             subsets = pool[positions[evaluated : evaluated + rows]]
@@ -563,7 +636,7 @@ def _brute_force(table, pool, m, low, high, max_dist, chunk_size, progress=None)
         if progress is not None:
             progress(evaluated, total, phase="leaders")
         chunk_min, c, hits, sizes = _chunk_best(table, subsets, low, high, max_dist,
-                                                best_cost)
+                                                best_cost, bits)
         min_cost = min(min_cost, chunk_min)
         if hits is None or c > best_cost:
             continue

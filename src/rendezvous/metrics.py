@@ -413,18 +413,23 @@ def _uncertified_robots(traj, parents, root, leaders, r, obstacles, struct=None,
     kids = relevant & (np.arange(n) != root)
     if struct is None:
         struct = _structure_ok(parents, root, relevant)
+    test = kids[None, :] & struct  # the links to measure
     bad = kids[None, :] & ~struct
-    t, i = np.nonzero(kids[None, :] & struct)
-    if not i.size:
+    if not test.any():
         return bad
-    p = parents[t, i]
-    e = traj[t, i] - traj[t, p]
-    d2 = e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1]
-    short = d2 <= (r * r) * (1.0 - _MARGIN)
-    bad[t[~short], i[~short]] = True
+    # every robot's link at once (dense rows: no gather of the tested pairs first); a
+    # robot with no parent measures to itself, and only the tested links are read
+    p = np.where(parents >= 0, parents, np.arange(n))
+    x = traj[..., 0]
+    y = traj[..., 1]
+    rows = np.arange(t_count)[:, None]
+    ex = x - x[rows, p]
+    ey = y - y[rows, p]
+    short = ex * ex + ey * ey <= (r * r) * (1.0 - _MARGIN)
+    bad |= test & ~short
     if obstacles is not None:
-        sel = np.flatnonzero(short)
-        t, i, p = t[sel], i[sel], p[sel]
+        t, i = np.nonzero(test & short)
+        p = parents[t, i]
         a, b = np.minimum(i, p), np.maximum(i, p)  # the disk graph's orientation (i < j)
         qa, qb = traj[t, a], traj[t, b]
         near = obstacles.near_segments(qa, qb)
@@ -474,19 +479,42 @@ def parent_history(initial_parent, regen_log, handovers, steps: int) -> np.ndarr
     """``(steps + 1, N)``: the tree in force after each step, from a run's change logs.
 
     Regenerations (R12) act at the start of their step and hand-overs at its end, so
-    both change row ``k`` (regenerations first), as
-    :meth:`rendezvous.sim.engine.Simulation.parent_history`.
+    both change row ``k`` (regenerations first, then each log in its order; a later
+    change of the same robot at the same step wins), as
+    :meth:`rendezvous.sim.engine.Simulation.parent_history`.  Changes outside steps
+    ``1 .. steps`` are ignored.
+
+    Vectorized over time: each change gets its rank in that order, every row holds the
+    rank of the last change of each robot so far (a running maximum down the rows), and
+    the rows are read from the ranks (no loop over steps).
+
+    Examples
+    --------
+    >>> parent_history([-1, 0, 1], [], [(2, 2, 1, 0), (3, [1], [0], [2])], 3).tolist()
+    [[-1, 0, 1], [-1, 0, 1], [-1, 0, 0], [-1, 2, 0]]
     """
     p0 = np.asarray(initial_parent, dtype=np.intp)
-    hist = np.empty((steps + 1, p0.size), dtype=np.intp)
-    hist[0] = p0
-    changes: dict[int, list] = {}
-    for k, r, _, new in list(regen_log) + list(handovers):  # regenerations first
-        changes.setdefault(int(k), []).append((r, new))
-    for k in range(1, steps + 1):  # a loop over time, outside the simulation
-        hist[k] = hist[k - 1]
-        for r, new in changes.get(k, ()):
-            hist[k, r] = new
+    n = p0.size
+    hist = np.empty((steps + 1, n), dtype=np.intp)
+    hist[...] = p0
+    log = list(regen_log) + list(handovers)  # regenerations first
+    if not log or steps < 1:
+        return hist
+    robots = [np.atleast_1d(np.asarray(r, dtype=np.intp)) for _, r, _, _ in log]
+    ch = np.empty((sum(r.size for r in robots), 3), dtype=np.intp)
+    ch[:, 0] = np.repeat([int(e[0]) for e in log], [r.size for r in robots])
+    ch[:, 1] = np.concatenate(robots)
+    ch[:, 2] = np.concatenate([np.atleast_1d(np.asarray(e[3], dtype=np.intp))
+                               for e in log])
+    ch = ch[(ch[:, 0] >= 1) & (ch[:, 0] <= steps)]
+    if not ch.size:
+        return hist
+    ch = ch[np.argsort(ch[:, 0], kind="stable")]  # by step; within a step, log order
+    rank = np.full((steps + 1, n), -1, dtype=np.intp)
+    np.maximum.at(rank, (ch[:, 0], ch[:, 1]), np.arange(len(ch)))  # the last one wins
+    np.maximum.accumulate(rank, axis=0, out=rank)
+    changed = rank >= 0
+    hist[changed] = ch[rank[changed], 2]
     return hist
 
 

@@ -34,7 +34,6 @@ R15-R18 (events, faults, orphans), R20 (Algorithm 1 figures).
 from __future__ import annotations
 
 import time
-from collections import defaultdict
 from dataclasses import dataclass
 
 import numpy as np
@@ -659,21 +658,12 @@ class Simulation:
         return StepInfo(self.k, self.terminated, self.truncated, float(self._lyap[self.k]))
 
     def parent_history(self) -> np.ndarray:
-        """``(K+1, N)`` tree in force after each step, rebuilt from the hand-over log."""
-        n = self.q0.shape[0]
-        hist = np.empty((self.k + 1, n), dtype=np.intp)
-        hist[0] = self.forest.parent
-        # regenerations act at the start of step k, hand-overs at its end
-        changes = defaultdict(list)
-        for k, r, _, new in self.log.regen_log:
-            changes[k].append((r, new))
-        for k, r, _, new in self.log.handovers:
-            changes[k].append((r, new))
-        for k in range(1, self.k + 1):  # a loop over time, outside the simulation step
-            hist[k] = hist[k - 1]
-            for r, new in changes.get(k, ()):
-                hist[k, r] = new
-        return hist
+        """``(K+1, N)`` tree in force after each step, rebuilt from the hand-over and
+        regeneration logs (:func:`rendezvous.metrics.parent_history`)."""
+        from ..metrics import parent_history
+
+        log = self.log
+        return parent_history(self.forest.parent, log.regen_log, log.handovers, self.k)
 
     def finish(self) -> RunLog:
         """Complete the log of the run so far and return it (:class:`RunLog`).

@@ -22,7 +22,7 @@ from ..io import atomic_write_json, atomic_write_text
 from .grid import SweepSpec, point_label
 
 __all__ = ["trial_path", "check_folder", "prepare_folder", "read_trial", "pending_tasks",
-           "load_trials", "check_batch", "batch_sizes", "write_trials"]
+           "load_trials", "check_batch", "batch_sizes", "write_trials", "record_text"]
 
 
 def trial_path(out: Path, label: str, trial: int) -> Path:
@@ -86,13 +86,37 @@ def read_trial(path: Path, point: dict, seed: int) -> tuple[dict | None, str | N
     return rec, None
 
 
+def record_text(record: dict) -> str:
+    """A trial record as JSON text: one top-level key a line, each value on its line.
+
+    Written by the C encoder (``json.dumps`` without ``indent``), about ten times faster
+    than the indented text of :func:`rendezvous.io.atomic_write_json`, whose per-value
+    lines put each of a trial's hundreds of Lyapunov values on a line of its own (the
+    largest part of a sweep's writing before).  ``json.loads`` reads the same record.
+
+    Examples
+    --------
+    >>> print(record_text({"status": "ok", "k_stop": 3, "lyapunov": [1.5, 0.25]}), end="")
+    {
+      "status": "ok",
+      "k_stop": 3,
+      "lyapunov": [1.5, 0.25]
+    }
+    """
+    if not record:
+        return "{}\n"
+    lines = ",\n".join(f"  {json.dumps(str(k))}: {json.dumps(v)}" for k, v in record.items())
+    return "{\n" + lines + "\n}\n"
+
+
 def write_trials(folder: Path, items) -> None:
     """Write trial records ``[(file name, record), ...]`` into ``folder``, atomically.
 
-    Each file gets what :func:`rendezvous.io.atomic_write_json` gives it (the same bytes,
-    a temporary file synced to disk, then moved into place), but the records of a batch
-    are first all written, then all synced, then all moved: the disk commits most of them
-    at once instead of one by one (a batch of 250 files in a fraction of the time).
+    Each file holds :func:`record_text` and is published as
+    :func:`rendezvous.io.atomic_write_bytes` would (a temporary file synced to disk,
+    then moved into place, the same file mode), but the records of a batch are first
+    all written, then all synced, then all moved: the disk commits most of them at once
+    instead of one by one (a batch of 250 files in a fraction of the time).
     """
     import os
     import tempfile
@@ -106,7 +130,7 @@ def write_trials(folder: Path, items) -> None:
         for name, record in items:
             fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".tmp", dir=folder)
             open_files.append([fd, tmp, folder / name])
-            data = (json.dumps(record, indent=2, sort_keys=False) + "\n").encode("utf-8")
+            data = record_text(record).encode("utf-8")
             view = memoryview(data)
             while view:
                 view = view[os.write(fd, view):]
