@@ -277,3 +277,67 @@ def test_radial_rejection_declines_groups_it_does_not_describe():
     # robot 1 counted under leader 0 but grouped elsewhere: not settled here
     assert not radially_apart(q, np.array([1]), np.array([0]), 0.25, np.array([0, 1]))
     assert radially_apart(q, np.array([1]), np.array([0]), 0.25, np.array([0, 0]))
+
+
+# ------------------------------------------- deployment: redraws decided on the edges
+
+
+def _random_connected_reference(n, xr, yr, sr, rng, obstacles=None, max_tries=10000):
+    """The redraw loop as it was: a sparse disk graph and its component count per draw."""
+    from rendezvous.deployment import uniform_positions
+    from rendezvous.graph import disk_graph, is_connected
+
+    for _ in range(max_tries):
+        q = uniform_positions(n, xr, yr, rng, 0.0, obstacles)
+        if is_connected(disk_graph(q, sr, obstacles)):
+            return q
+    return None
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_random_connected_same_draws_and_graph(seed):
+    from rendezvous.deployment import random_connected
+    from rendezvous.graph import disk_graph, graph_from_edges
+    from rendezvous.obstacles import Obstacles
+
+    wall = Obstacles([[[1.0, 0.5], [1.2, 0.5], [1.2, 2.5], [1.0, 2.5]]]) if seed % 2 else None
+    n = [2, 5, 12, 30][seed % 4]
+    side = [1.0, 1.5, 2.5, 3.0][seed % 4]
+    ref = _random_connected_reference(n, (0, side), (0, side), 0.8,
+                                      np.random.default_rng(seed), wall)
+    q, edges = random_connected(n, (0, side), (0, side), 0.8, np.random.default_rng(seed),
+                                obstacles=wall, return_edges=True)
+    np.testing.assert_array_equal(q, ref)
+    a, b = graph_from_edges(q, edges), disk_graph(q, 0.8, wall)
+    assert (a != b).nnz == 0 and np.array_equal(a.indptr, b.indptr) and \
+        np.array_equal(a.indices, b.indices) and np.array_equal(a.data, b.data)
+
+
+def test_edges_connected_equals_is_connected():
+    from rendezvous.graph import disk_edges, disk_graph, edges_connected, is_connected
+
+    rng = np.random.default_rng(4)
+    seen = set()
+    for _ in range(300):
+        n = int(rng.integers(0, 25))
+        q = rng.random((n, 2)) * rng.uniform(0.5, 4.0)
+        want = is_connected(disk_graph(q, 0.8))
+        seen.add(want)
+        assert edges_connected(n, disk_edges(q, 0.8)) == want
+    assert seen == {True, False}
+
+
+def test_setup_graph_equals_disk_graph_of_its_positions():
+    import rendezvous as rv
+    from rendezvous.graph import disk_graph
+    from rendezvous.obstacles import Obstacles
+
+    for name in ("scenario2_m3", "scenario5", "scenario1_n10"):
+        for s in range(3):
+            st = rv.setup(name, seed=s)
+            sc = st.scenario
+            g = disk_graph(st.positions, sc.robots.sensing_range,
+                           Obstacles.from_config(sc.obstacles))
+            assert np.array_equal(st.graph.indptr, g.indptr)
+            assert np.array_equal(st.graph.indices, g.indices)
+            assert np.array_equal(st.graph.data, g.data)

@@ -22,7 +22,7 @@ from .controllers import get_controller_class
 from .controllers.base import Controller, Problem
 from .deployment import jittered_grid, load_positions, random_connected, validate_positions
 from .errors import DisconnectedGraphError, ScenarioError, ScenarioWarning
-from .graph import connected_components, disk_graph
+from .graph import connected_components, disk_graph, graph_from_edges
 from .grouping import Forest, build_forest
 from .obstacles import Obstacles
 from .results import RunResult  # noqa: F401  (re-exported type)
@@ -208,6 +208,13 @@ def _store_folder(scenario: Scenario, out, n: int):
 
 def deploy(scenario: Scenario, rng: np.random.Generator) -> np.ndarray:
     """Initial positions ``q(0)`` of a scenario (validated)."""
+    return _deploy(scenario, rng)[0]
+
+
+def _deploy(scenario: Scenario, rng: np.random.Generator):
+    """:func:`deploy`, and the ``S_R``-disk edges of ``q(0)`` when the deployment
+    computed them (a uniform draw, redrawn until connected), else ``None``."""
+    edges = None
     r = scenario.robots
     d = r.deployment
     a = scenario.arena
@@ -229,10 +236,10 @@ def deploy(scenario: Scenario, rng: np.random.Generator) -> np.ndarray:
         if m and (2 * m >= a.x[1] - a.x[0] or 2 * m >= a.y[1] - a.y[0]):
             raise ScenarioError(f"robots.deployment.margin {m:g} m leaves no room in the arena")
         xr, yr = ((a.x[0] + m, a.x[1] - m), (a.y[0] + m, a.y[1] - m)) if m else (a.x, a.y)
-        q = random_connected(
+        q, edges = random_connected(
             r.count, xr, yr, r.sensing_range, rng,
             min_separation=d.min_separation, max_tries=d.max_tries,
-            obstacles=Obstacles.from_config(scenario.obstacles),
+            obstacles=Obstacles.from_config(scenario.obstacles), return_edges=True,
         )
     q = validate_positions(q, min_separation=d.min_separation if d.kind == "uniform" else 0.0)
     if d.kind == "grid":
@@ -251,7 +258,7 @@ def deploy(scenario: Scenario, rng: np.random.Generator) -> np.ndarray:
                 f"robot {i} at ({q[i, 0]}, {q[i, 1]}) is inside an obstacle "
                 f"({inside.size} robot(s) are): place robots in free space (R19)"
             )
-    return q
+    return q, edges
 
 
 def choose_leaders(scenario: Scenario, graph, rng: np.random.Generator, progress=None):
@@ -308,7 +315,9 @@ def _initial_graph(scenario, seed: int | None):
     for text in scenario_warnings(scenario):
         warnings.warn(text, ScenarioWarning, stacklevel=3)
     streams = seed_streams(seed)
-    q = deploy(scenario, streams["deployment"])
+    q, edges = _deploy(scenario, streams["deployment"])
+    if edges is not None:  # a connected draw, its edges already found (the same graph)
+        return scenario, seed, streams, q, graph_from_edges(q, edges)
     graph = disk_graph(q, scenario.robots.sensing_range, Obstacles.from_config(scenario.obstacles))
     ncomp, labels = connected_components(graph)
     if ncomp > 1:

@@ -14,7 +14,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .errors import DisconnectedGraphError, ScenarioError
-from .graph import disk_graph, is_connected
+from .graph import disk_edges, edges_connected
 
 __all__ = [
     "validate_positions",
@@ -107,8 +107,13 @@ def uniform_positions(n, x_range, y_range, rng, min_separation=0.0, obstacles=No
 
 
 def random_connected(n, x_range, y_range, sensing_range, rng, *, min_separation=0.0,
-                     obstacles=None, max_tries: int = 10000) -> np.ndarray:
+                     obstacles=None, max_tries: int = 10000, return_edges: bool = False):
     """Uniform deployment redrawn until its ``S_R``-disk graph is connected.
+
+    Each draw's connectivity is decided on its edges (:func:`rendezvous.graph.disk_edges`,
+    :func:`rendezvous.graph.edges_connected`), without a sparse matrix.
+    ``return_edges``: also return the accepted draw's edges, ``(q, edges)``, from which
+    :func:`rendezvous.graph.graph_from_edges` gives ``disk_graph(q, ...)`` again.
 
     Raises
     ------
@@ -117,8 +122,9 @@ def random_connected(n, x_range, y_range, sensing_range, rng, *, min_separation=
     """
     for _ in range(max_tries):
         q = uniform_positions(n, x_range, y_range, rng, min_separation, obstacles)
-        if is_connected(disk_graph(q, sensing_range, obstacles)):
-            return q
+        edges = disk_edges(q, sensing_range, obstacles)
+        if edges_connected(n, edges):
+            return (q, edges) if return_edges else q
     raise DisconnectedGraphError(
         f"no connected deployment of {n} robots with sensing range {sensing_range} m in "
         f"{max_tries} draws: raise the sensing range, add robots or shrink the arena"

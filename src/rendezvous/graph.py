@@ -29,6 +29,9 @@ __all__ = [
     "drop_links",
     "disk_graph",
     "is_connected",
+    "edges_connected",
+    "component_labels",
+    "graph_from_edges",
     "connected_components",
     "hop_diameter",
     "neighbors",
@@ -113,6 +116,14 @@ def _csr_from_edges(n: int, edges: np.ndarray, weights: np.ndarray) -> sp.csr_ma
     return g
 
 
+def graph_from_edges(positions: np.ndarray, edges: np.ndarray) -> sp.csr_matrix:
+    """The weighted graph on ``positions`` with the undirected ``(E, 2)`` ``edges`` (as
+    from :func:`disk_edges`): what :func:`disk_graph` returns for its own edges."""
+    q = np.asarray(positions, dtype=float)
+    w = np.linalg.norm(q[edges[:, 0]] - q[edges[:, 1]], axis=1) if len(edges) else np.empty(0)
+    return _csr_from_edges(q.shape[0], edges, w)
+
+
 def disk_graph(positions: np.ndarray, sensing_range: float, obstacles=None) -> sp.csr_matrix:
     """The weighted ``S_R``-disk graph ``A`` of Sec. III-B.
 
@@ -137,15 +148,56 @@ def disk_graph(positions: np.ndarray, sensing_range: float, obstacles=None) -> s
     [[0.0, 0.6, 0.0], [0.6, 0.0, 0.6], [0.0, 0.6, 0.0]]
     """
     q = np.asarray(positions, dtype=float)
-    edges = disk_edges(q, sensing_range, obstacles)
-    w = np.linalg.norm(q[edges[:, 0]] - q[edges[:, 1]], axis=1) if len(edges) else np.empty(0)
-    return _csr_from_edges(q.shape[0], edges, w)
+    return graph_from_edges(q, disk_edges(q, sensing_range, obstacles))
 
 
 def connected_components(graph: sp.spmatrix) -> tuple[int, np.ndarray]:
     """Number of connected components and the ``(N,)`` component label of each robot."""
     n, labels = csgraph.connected_components(graph, directed=False)
     return int(n), labels
+
+
+def component_labels(n: int, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """A connected-component label per node of the graph on ``n`` nodes with edges
+    ``(i, j)``: equal labels iff connected.
+
+    Min-label hooking with pointer jumping, vectorized over the edges: every root takes
+    the smallest root across its edges, then each node jumps to its root, until both ends
+    of every edge agree.  A label is always a node of the same component, so labels of
+    different components never meet (a few times faster than building a sparse matrix
+    for :func:`scipy.sparse.csgraph.connected_components` at the sizes of a Monte-Carlo
+    trial; the batched cluster stop and the deployment's redraws use it).
+
+    Examples
+    --------
+    >>> component_labels(5, np.array([0, 3, 1]), np.array([1, 4, 2])).tolist()
+    [0, 0, 0, 3, 3]
+    """
+    lab = np.arange(n)
+    while True:
+        li = lab.take(i)
+        lj = lab.take(j)
+        lo = np.minimum(li, lj)
+        hi = np.maximum(li, lj)
+        moved = lo != hi
+        if not moved.any():
+            return lab
+        np.minimum.at(lab, hi[moved], lo[moved])
+        while True:
+            nxt = lab.take(lab)
+            if np.array_equal(nxt, lab):
+                break
+            lab = nxt
+
+
+def edges_connected(n: int, edges: np.ndarray) -> bool:
+    """Whether the graph on ``n`` nodes with the ``(E, 2)`` ``edges`` is connected (the
+    answer of :func:`is_connected` on its sparse matrix, without building it)."""
+    if n <= 1:
+        return True
+    if len(edges) < n - 1:  # fewer edges than a spanning tree
+        return False
+    return bool((component_labels(n, edges[:, 0], edges[:, 1]) == 0).all())
 
 
 def is_connected(graph: sp.spmatrix) -> bool:

@@ -47,6 +47,7 @@ from ..controllers.circumcenter import Circumcenter
 from ..controllers.consensus import Consensus
 from ..controllers.hierarchical import Hierarchical
 from ..dynamics import SingleIntegrator
+from ..graph import component_labels as _component_labels
 from ..sensing import Frames, Sensor
 from .engine import Simulation
 
@@ -155,38 +156,6 @@ class BatchSensor(Sensor):
         tgt = np.concatenate([j, i])
         order = np.lexsort((tgt, obs))
         return obs[order], tgt[order]
-
-
-def _component_labels(m: int, i: np.ndarray, j: np.ndarray) -> np.ndarray:
-    """A connected-component label per node of the graph on ``m`` nodes with edges
-    ``(i, j)``: equal labels iff connected.
-
-    Min-label hooking with pointer jumping, vectorized over the edges: every root takes
-    the smallest root across its edges, then each node jumps to its root, until both ends
-    of every edge agree.  A label is always a node of the same component, so labels of
-    different components never meet (a few times faster than building a sparse matrix
-    for :func:`scipy.sparse.csgraph.connected_components` at these sizes).
-
-    Examples
-    --------
-    >>> _component_labels(5, np.array([0, 3, 1]), np.array([1, 4, 2])).tolist()
-    [0, 0, 0, 3, 3]
-    """
-    lab = np.arange(m)
-    while True:
-        li = lab.take(i)
-        lj = lab.take(j)
-        lo = np.minimum(li, lj)
-        hi = np.maximum(li, lj)
-        moved = lo != hi
-        if not moved.any():
-            return lab
-        np.minimum.at(lab, hi[moved], lo[moved])
-        while True:
-            nxt = lab.take(lab)
-            if np.array_equal(nxt, lab):
-                break
-            lab = nxt
 
 
 def _offset(a: np.ndarray, off: int) -> np.ndarray:
