@@ -55,6 +55,25 @@ def test_same_tables_with_one_and_two_jobs(tmp_path, reference):
     assert [r["seed"] for r in rows[:4]] == [r["seed"] for r in rows[4:]]
 
 
+def test_tables_from_records_in_memory_equal_tables_from_the_files(tmp_path, reference):
+    """The sweep builds its tables from the records it has just written (read back from
+    their text) instead of reading the files again: the same tables and rows as a
+    report that reads every file, with one and two jobs, batched and not."""
+    from rendezvous.sweep.report import write_tables
+    from rendezvous.sweep.store import load_trials
+
+    for jobs, batch in ((1, "auto"), (2, "auto"), (2, "off")):
+        out = tmp_path / f"j{jobs}{batch}"
+        res = small(out, jobs=jobs, batch=batch)
+        again = tmp_path / f"again{jobs}{batch}"
+        again.mkdir()
+        spec = make_spec(SMALL, 4, sets=SETS)
+        rows, agg = write_tables(again, spec, load_trials(out, spec))
+        assert json.dumps(rows) == json.dumps(res.rows)
+        assert json.dumps(agg) == json.dumps(res.aggregate)
+        assert tables(again) == tables(out) == tables(reference)
+
+
 def test_folder_contents_and_provenance(reference):
     meta = json.loads((reference / "sweep.json").read_text())
     assert meta["version"] and meta["base_seed"] == 0 and meta["trials"] == 4

@@ -308,6 +308,7 @@ class BatchSimulation:
         self._skin = 0.25 * float(meeting.contact)
         self._kmp = kmp = np.full(nb_all, -1, dtype=np.int64)  # first step Eq. 15 held
         self._kmr = kmr = np.full(nb_all, -1, dtype=np.int64)  # realizable condition
+        self._apart_until = np.full(nb_all, -1, dtype=np.int64)  # cluster test: see _clusters
         self._lyap = lyap = np.empty((k_max + 1, nb_all))
         self._dmaxs = dmaxs = np.empty((k_max + 1, nb_all))
         self._end = np.full(nb_all, k_max, dtype=np.int64)
@@ -387,6 +388,9 @@ class BatchSimulation:
             met = test.copy()
             if meeting.cluster:
                 need = test & (dmb >= meeting.contact)
+                known = need & (self._apart_until[tb] >= k)  # certainly still apart
+                met[known] = False
+                need &= ~known
                 if need.any():
                     full = np.zeros(ids.size, dtype=bool)
                     full[b[need]] = True
@@ -436,6 +440,10 @@ class BatchSimulation:
         that are certainly apart).  Then, on the contact pairs: every counted robot
         touches some robot of its group, and each group has at least ``size - 1``
         contacts (a spanning tree's edges).  The rest get their components.
+
+        A radial gap also says for how long the trial stays apart (each distance to the
+        leader changes by at most ``2 S_m dt`` a step, R2): :meth:`_check` skips the test
+        of that trial until then (``_apart_until``), with the same answer.
         """
         self._c2 = c2
         nb = need.size
@@ -456,7 +464,19 @@ class BatchSimulation:
         apart = gap >= contact + 1e-9
         if apart.any():
             need = need.copy()
-            need[np.unique(gs[apart].astype(np.intp) // self._n)] = False
+            slot = gs[apart].astype(np.intp) // self._n
+            need[np.unique(slot)] = False
+            # a robot and its leader each move at most S_m dt a step (R2), so a radial
+            # gap G shrinks by at most 4 S_m dt a step: the trial stays apart for the
+            # next (G - contact) / (4 S_m dt) steps (2e-9 m and 1e-9 of the step kept
+            # against rounding), and those steps skip the test
+            if step_len > 0:
+                widest = np.zeros(nb)
+                np.maximum.at(widest, slot, gap[apart])
+                hit = np.unique(slot)
+                ahead = np.floor((widest[hit] - contact - 2e-9)
+                                 / (4.0 * step_len * (1.0 + 1e-9))).astype(np.int64)
+                self._apart_until[self._ids[hit]] = k + np.maximum(ahead, 0)
             if not need.any():
                 return need
         pi, pj, pg, pt = self._near_pairs(k, step_len)

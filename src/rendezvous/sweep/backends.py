@@ -45,19 +45,27 @@ def check_backend(backend: str, jobs: int) -> None:
 
 def run_tasks(backend: str, tasks: list, jobs: int,
               on_done: Callable[[list[tuple[str, dict]]], None],
-              address: str | None = None) -> None:
+              address: str | None = None,
+              started: Callable[[], None] | None = None) -> None:
     """Run ``tasks`` on ``backend``, calling ``on_done([(name, record), ...])`` with the
-    trials of each task (one, or a batch's) as it finishes."""
+    trials of each task (one, or a batch's) as it finishes.
+
+    ``started()``, if given, is called once the tasks are handed out (with the local
+    pool: after its worker processes are forked, so that it may start a thread).
+    """
     if backend == "local":
-        _local(tasks, jobs, on_done)
-    elif backend == "ray":
+        _local(tasks, jobs, on_done, started)
+        return
+    if started is not None:
+        started()
+    if backend == "ray":
         _ray(tasks, jobs, on_done, address)
     else:
         _dask(tasks, jobs, on_done, address)
 
 
 # ----------------------------------------------------------------------- local --
-def _local(tasks, jobs, on_done):
+def _local(tasks, jobs, on_done, started=None):
     if jobs <= 1 or len(tasks) <= 1:
         for t in tasks:
             on_done(run_task(t))
@@ -72,6 +80,8 @@ def _local(tasks, jobs, on_done):
     pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_worker_init,
                                initargs=(os.getpid(),))
     futures = [pool.submit(run_task, t) for t in tasks]
+    if started is not None:  # with fork, the pool forked all its workers at the first submit
+        started()
     try:
         for f in as_completed(futures):
             on_done(f.result())

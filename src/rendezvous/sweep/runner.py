@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import time
 import warnings
 from collections.abc import Callable, Sequence
@@ -44,6 +45,23 @@ class SweepResult:
     def failed(self) -> int:
         """Trials whose set-up failed (``status: "error"``), over the whole folder."""
         return sum(r["status"] == "error" for r in self.rows)
+
+
+def _warm_tables() -> None:
+    """Import what :func:`write_tables` needs for the Parquet file (pyarrow, which
+    imports pandas: ~0.3 s) in a thread while the workers run, instead of after them.
+    Called once the workers exist (a fork never copies a half-done import)."""
+    import threading
+
+    def work():
+        try:
+            import pyarrow  # noqa: F401
+            pyarrow.array([0])  # the first conversion imports pandas
+            import pyarrow.parquet  # noqa: F401
+        except Exception:  # noqa: BLE001 - not installed, or broken: the tables say so
+            pass
+
+    threading.Thread(target=work, name="warm-tables", daemon=True).start()
 
 
 def _warn(message: str) -> None:
@@ -122,18 +140,22 @@ def run_sweep(
     if progress is not None:
         progress(done[0], total, phase="trials")
 
+    fresh: dict[str, dict] = {}  # the records written here, read back from their text
+
     def on_done(items: list) -> None:
-        write_trials(out / "trials", items)
+        texts = write_trials(out / "trials", items)
+        for (name, _), text in zip(items, texts):
+            fresh[name] = json.loads(text)
         done[0] += len(items)
         if progress is not None:
             progress(done[0], total, phase="trials")
 
     if tasks:
         try:
-            run_tasks(backend, tasks, jobs, on_done, address)
+            run_tasks(backend, tasks, jobs, on_done, address, started=_warm_tables)
         except KeyboardInterrupt:
             raise SweepInterrupted(out, done[0], total).with_traceback(None) from None
-    records = load_trials(out, spec)
+    records = load_trials(out, spec, known=fresh)
     rows, agg = write_tables(out, spec, records)
     if figures:
         write_figures(out, spec, records, progress=progress)

@@ -109,8 +109,9 @@ def record_text(record: dict) -> str:
     return "{\n" + lines + "\n}\n"
 
 
-def write_trials(folder: Path, items) -> None:
-    """Write trial records ``[(file name, record), ...]`` into ``folder``, atomically.
+def write_trials(folder: Path, items) -> list[str]:
+    """Write trial records ``[(file name, record), ...]`` into ``folder``, atomically, and
+    return the texts written (:func:`record_text`), in order.
 
     Each file holds :func:`record_text` and is published as
     :func:`rendezvous.io.atomic_write_bytes` would (a temporary file synced to disk,
@@ -126,11 +127,13 @@ def write_trials(folder: Path, items) -> None:
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     open_files: list = []
+    texts: list[str] = []
     try:
         for name, record in items:
             fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".tmp", dir=folder)
             open_files.append([fd, tmp, folder / name])
-            data = record_text(record).encode("utf-8")
+            texts.append(record_text(record))
+            data = texts[-1].encode("utf-8")
             view = memoryview(data)
             while view:
                 view = view[os.write(fd, view):]
@@ -140,6 +143,7 @@ def write_trials(folder: Path, items) -> None:
             os.close(entry[0])
             entry[0] = None
             publish(entry[1], entry[2])
+        return texts
     except BaseException:
         for fd, tmp, _ in open_files:
             if fd is not None:
@@ -250,10 +254,16 @@ def pending_tasks(out: Path, spec: SweepSpec, notify: Callable[[str], None],
     return tasks, skipped
 
 
-def load_trials(out, spec: SweepSpec | None = None) -> list[dict]:
+def load_trials(out, spec: SweepSpec | None = None, known: dict | None = None) -> list[dict]:
     """Every readable trial record of a sweep folder, in (grid point, trial) order, with
-    its ``point`` index, ``label`` and ``trial`` index added."""
+    its ``point`` index, ``label`` and ``trial`` index added.
+
+    ``known``: ``{file name: record}`` of trial files this process has just written
+    (:func:`write_trials` returns their texts; the record is that text read back), used
+    instead of reading those files again.
+    """
     out = Path(out)
+    known = known or {}
     if spec is None:
         from .grid import trial_seeds
 
@@ -266,7 +276,10 @@ def load_trials(out, spec: SweepSpec | None = None) -> list[dict]:
     rows = []
     for pi, (label, point) in enumerate(points):
         for t, s in enumerate(seeds):
-            rec, _ = read_trial(trial_path(out, label, t), point, s)
+            path = trial_path(out, label, t)
+            rec = known.get(path.name)
+            if rec is None:
+                rec, _ = read_trial(path, point, s)
             if rec is not None:
                 rows.append({"point": pi, "label": label, "trial": t, **rec})
     return rows
