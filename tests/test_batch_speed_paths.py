@@ -116,6 +116,31 @@ def test_lossless_summary_equals_build_global_graph(seed):
     assert all(type(got[k]) is type(want[k]) for k in want)
 
 
+@pytest.mark.parametrize("n", [64, 96, 97, 160])
+def test_lossless_summary_dense_and_sparse_hops_equal_build_global_graph(n):
+    """Both ways to the hop table (dense frontier products up to _DENSE_BFS_LIMIT robots,
+    scipy above), on graphs of several components, isolated robots included."""
+    import scipy.sparse as sp
+
+    from rendezvous.distributed import _dense_hops, build_global_graph, lossless_summary
+
+    rng = np.random.default_rng(n)
+    q = rng.random((n, 2)) * np.sqrt(n) * 0.9
+    d = np.hypot(*(q[:, None, :] - q[None, :, :]).transpose(2, 0, 1))
+    r, c = np.nonzero((d < 1.0) & ~np.eye(n, dtype=bool))
+    g = sp.csr_matrix((d[r, c], (r, c)), shape=(n, n))
+    want = build_global_graph(g, loss_probability=0.0).to_dict()
+    want.pop("seed")
+    assert want["n_components"] > 1
+    assert lossless_summary(g) == want
+    k, lab, hops = _dense_hops(n, r, c)
+    from scipy.sparse import csgraph
+
+    k2, lab2 = csgraph.connected_components(g, directed=False)
+    assert k == k2 and np.array_equal(lab, lab2)
+    assert np.array_equal(hops, csgraph.shortest_path(g, directed=False, unweighted=True))
+
+
 def test_lossless_summary_declines_large_graphs():
     import scipy.sparse as sp
 

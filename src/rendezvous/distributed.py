@@ -978,6 +978,38 @@ def _csr_span(indptr, rows):
 DENSE_LIMIT = 512
 
 
+#: Up to this ``N`` the hop table comes from breadth-first search by dense 0/1 matrix
+#: products (one per hop; a Monte-Carlo trial's few tens of robots), above it from scipy.
+_DENSE_BFS_LIMIT = 96
+
+
+def _dense_hops(n: int, rows: np.ndarray, cols: np.ndarray):
+    """``(n_components, labels, hops)`` of the undirected graph with the entries
+    ``(rows, cols)``: what :func:`scipy.sparse.csgraph.connected_components` and the
+    unweighted :func:`~scipy.sparse.csgraph.shortest_path` give (``inf`` between
+    components; components numbered by their smallest robot, as scipy numbers them),
+    by one boolean frontier step per hop, without the sparse calls' set-up."""
+    adj = np.zeros((n, n), dtype=np.float32)
+    adj[rows, cols] = 1.0
+    adj[cols, rows] = 1.0  # undirected, as directed=False reads a stored entry
+    hops = np.full((n, n), np.inf)
+    reach = np.eye(n, dtype=bool)
+    hops[reach] = 0.0
+    front = np.eye(n, dtype=np.float32)
+    h = 0
+    while True:  # a loop over hops (at most N - 1), not over robots
+        h += 1
+        nxt = (front @ adj > 0.0) & ~reach  # counts of at most N: exact in float32
+        if not nxt.any():
+            break
+        hops[nxt] = h
+        reach |= nxt
+        front = nxt.astype(np.float32)
+    first = reach.argmax(axis=1)  # each robot's smallest reachable robot
+    tops, labels = np.unique(first, return_inverse=True)
+    return int(tops.size), labels.astype(np.int32), hops
+
+
 def lossless_summary(graph) -> dict | None:
     """``build_global_graph(graph).to_dict()`` without ``seed``, or ``None`` if too large.
 
@@ -1012,9 +1044,12 @@ def lossless_summary(graph) -> dict | None:
     indptr, cols = g.indptr, g.indices
     deg = np.diff(indptr).astype(np.int64)
     rows = np.repeat(np.arange(n), deg)
-    hops = sp.csr_matrix((np.ones(cols.size), cols, indptr), shape=(n, n))
-    n_comp, component = csgraph.connected_components(hops, directed=False)
-    d = csgraph.shortest_path(hops, directed=False, unweighted=True)
+    if n <= _DENSE_BFS_LIMIT:
+        n_comp, component, d = _dense_hops(n, rows, cols)
+    else:
+        hops = sp.csr_matrix((np.ones(cols.size), cols, indptr), shape=(n, n))
+        n_comp, component = csgraph.connected_components(hops, directed=False)
+        d = csgraph.shortest_path(hops, directed=False, unweighted=True)
     upper = rows < cols  # each undirected edge once
     u, v = rows[upper], cols[upper]
     n_edges = int(u.size)
