@@ -999,7 +999,9 @@ def _dense_hops(n: int, rows: np.ndarray, cols: np.ndarray):
     h = 0
     while True:  # a loop over hops (at most N - 1), not over robots
         h += 1
-        nxt = (front @ adj > 0.0) & ~reach  # counts of at most N: exact in float32
+        # counts of at most N: exact in float32; einsum's own loop, not a BLAS call
+        # (whose threads would spin beside a sweep's worker processes)
+        nxt = (np.einsum("ij,jk->ik", front, adj) > 0.0) & ~reach
         if not nxt.any():
             break
         hops[nxt] = h

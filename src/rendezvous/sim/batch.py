@@ -415,7 +415,7 @@ class BatchSimulation:
         pi, pj, pg, leads, need_edges = self._cpairs
         if self._near_k is not None:
             k0, near = self._near_k
-            if 2.0 * (k - k0) * step_len * (1.0 + 1e-9) < self._skin * (1.0 - 1e-6):
+            if self._near_valid(k - k0, step_len):
                 return near
         q = self._q
         x = q[:, 0]
@@ -426,7 +426,25 @@ class BatchSimulation:
         sel = np.flatnonzero(dx * dx + dy * dy < r * r)
         near = (pi[sel], pj[sel], pg[sel], pi[sel] // self._n)
         self._near_k = (k, near)
+        m = q.shape[0]
+        self._near_deg = np.bincount(near[0], minlength=m) + np.bincount(near[1], minlength=m)
+        # the last step this list serves: k + ahead (the largest count of steps that
+        # _near_valid accepts, found from its quotient and checked against it)
+        if step_len > 0:
+            ahead = max(0, int(self._skin * (1.0 - 1e-6) / (2.0 * step_len * (1.0 + 1e-9))))
+            while ahead > 0 and not self._near_valid(ahead, step_len):
+                ahead -= 1
+            while self._near_valid(ahead + 1, step_len):
+                ahead += 1
+        else:  # nothing moves: the list serves to the end
+            ahead = 1 << 62
+        self._near_last = k + ahead
         return near
+
+    def _near_valid(self, steps: int, step_len: float) -> bool:
+        """Whether a candidate list built ``steps`` steps ago still holds every pair
+        that can be in contact (see :meth:`_near_pairs`)."""
+        return 2.0 * steps * step_len * (1.0 + 1e-9) < self._skin * (1.0 - 1e-6)
 
     def _clusters(self, need, c2, k, step_len, dl, contact) -> np.ndarray:
         """:func:`rendezvous.sim.meeting.cluster_met` of the slots in ``need`` (their
@@ -442,8 +460,10 @@ class BatchSimulation:
         contacts (a spanning tree's edges).  The rest get their components.
 
         A radial gap also says for how long the trial stays apart (each distance to the
-        leader changes by at most ``2 S_m dt`` a step, R2): :meth:`_check` skips the test
-        of that trial until then (``_apart_until``), with the same answer.
+        leader changes by at most ``2 S_m dt`` a step, R2), and so does a counted robot
+        with no pair in the contact candidates (:meth:`_near_pairs`: out of contact for
+        as long as the list serves): :meth:`_check` skips the test of that trial until
+        then (``_apart_until``), with the same answer.
         """
         self._c2 = c2
         nb = need.size
@@ -481,6 +501,17 @@ class BatchSimulation:
                 return need
         pi, pj, pg, pt = self._near_pairs(k, step_len)
         _, _, _, leads, need_edges = self._cpairs
+        cidx, croot = self._cidx, self._croot
+        # a counted robot with no candidate pair at all stays out of contact for as long
+        # as the list serves: its trial is apart until then, and skips the test
+        lone = (self._near_deg.take(cidx) == 0).reshape(nb, -1).any(axis=1) & need
+        if lone.any():
+            slots = np.flatnonzero(lone)
+            until = self._apart_until[self._ids[slots]]
+            self._apart_until[self._ids[slots]] = np.maximum(until, self._near_last)
+            need = need & ~lone
+            if not need.any():
+                return need
         sel = need[pt]
         i, j = pi[sel], pj[sel]
         q = self._q
@@ -491,7 +522,6 @@ class BatchSimulation:
         keep = dx * dx + dy * dy < c2
         i, j = i[keep], j[keep]
         m = q.shape[0]
-        cidx, croot = self._cidx, self._croot
         deg = np.bincount(i, minlength=m) + np.bincount(j, minlength=m)
         ok = (deg.take(cidx) > 0).reshape(nb, -1).all(axis=1)
         edges = np.bincount(pg[sel][keep], minlength=m)
