@@ -13,6 +13,7 @@ retry for minutes) is asked to connect.
 
 from __future__ import annotations
 
+import gc
 import os
 import re
 import signal
@@ -75,11 +76,20 @@ def _local(tasks, jobs, on_done, started=None):
 
     # fork is cheap and safe here: workers only run pure trial functions
     ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
+    frozen = False
     if ctx is not None:
         _preload()  # forked workers inherit the modules instead of importing them each
-    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_worker_init,
-                               initargs=(os.getpid(),))
-    futures = [pool.submit(run_task, t) for t in tasks]
+        # the objects so far go to a permanent generation: the workers' collections then
+        # never walk (and so never copy) the pages of the modules they inherit
+        gc.freeze()
+        frozen = True
+    try:
+        pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx,
+                                   initializer=_worker_init, initargs=(os.getpid(),))
+        futures = [pool.submit(run_task, t) for t in tasks]  # fork: all workers now
+    finally:
+        if frozen:
+            gc.unfreeze()
     if started is not None:  # with fork, the pool forked all its workers at the first submit
         started()
     try:
