@@ -5,6 +5,7 @@ Run from the repository root::
 
     python benchmarks/bench_batch.py                 # both sweeps below, --jobs 2
     python benchmarks/bench_batch.py --quick         # 200 + 20 trials (a smoke run)
+    python benchmarks/bench_batch.py --repeat 5      # each batched sweep 5 times
     nice -n 10 python benchmarks/bench_batch.py      # on a shared machine
 
 The sweeps (figures off, each in a fresh folder, through the command line so that the
@@ -15,9 +16,11 @@ wall time includes starting Python, the process pool and writing every file):
 
 For each it prints the wall time and the CPU seconds of the sweep's processes with
 ``--batch auto`` and with ``--batch off``, the speed-up, and checks that the two folders
-hold the same trial records (every field but ``wall_time``).  The machine's CPU model,
-cores and load average before and after are printed too: other work on the machine slows
-every figure.
+hold the same trial records (every field but ``wall_time``).  The batched sweep runs
+``--repeat`` times (default 3, each in a fresh folder; the unbatched one once): the table
+gives the median, and the fastest and slowest run beside it, because on a shared virtual
+machine the same work takes up to a third more CPU time from one minute to the next.  The
+machine's CPU model, cores and load average before and after are printed too.
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ import time
 from pathlib import Path
 
 QUICK = "--quick" in sys.argv
+REPEAT = int(sys.argv[sys.argv.index("--repeat") + 1]) if "--repeat" in sys.argv else 3
 CASES = [("scenario2_m3", 200 if QUICK else 1000, 5.0), ("scenario5", 20 if QUICK else 50, 3.0)]
 JOBS = 2
 
@@ -77,28 +81,39 @@ def records(folder: Path) -> dict:
 
 
 def main() -> None:
+    import statistics
+
     print(f"machine: {machine()}; load average before: {load()}")
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for scenario, trials, target in CASES:
             res = {}
-            for batch in ("auto", "off"):
-                out = Path(tmp) / f"{scenario}-{batch}"
-                res[batch] = sweep(scenario, trials, batch, out)
-                print(f"  {scenario} x {trials} --batch {batch}: {res[batch][0]:.2f} s wall, "
-                      f"{res[batch][1]:.2f} s CPU (load {load()})", flush=True)
-            same = records(Path(tmp) / f"{scenario}-auto") == records(Path(tmp) / f"{scenario}-off")
+            for batch, times in (("auto", REPEAT), ("off", 1)):
+                runs = []
+                for r in range(times):
+                    out = Path(tmp) / f"{scenario}-{batch}-{r}"
+                    runs.append(sweep(scenario, trials, batch, out))
+                    print(f"  {scenario} x {trials} --batch {batch} (run {r + 1}): "
+                          f"{runs[-1][0]:.2f} s wall, {runs[-1][1]:.2f} s CPU "
+                          f"(load {load()})", flush=True)
+                res[batch] = runs
+            same = records(Path(tmp) / f"{scenario}-auto-0") == records(Path(tmp) / f"{scenario}-off-0")
             if not same:
                 raise SystemExit(f"{scenario}: batched and unbatched trial records differ")
-            rows.append((scenario, trials, target, res["auto"], res["off"]))
+            rows.append((scenario, trials, target, res["auto"], res["off"][0]))
     print(f"load average after: {load()}")
     print()
-    print(f"| sweep (--jobs {JOBS}) | --batch auto | --batch off | speed-up | target |")
+    print(f"| sweep (--jobs {JOBS}) | --batch auto, median of {REPEAT} (fastest - slowest) "
+          f"| --batch off | speed-up | target |")
     print("|---|---|---|---|---|")
     for scenario, trials, target, on, off in rows:
-        print(f"| {trials} `{scenario}` trials | {on[0]:.2f} s wall ({on[1]:.1f} s CPU) | "
-              f"{off[0]:.2f} s wall ({off[1]:.1f} s CPU) | {off[0] / on[0]:.1f}x | "
-              f"<= {target:g} s {'met' if on[0] <= target else 'missed'} |")
+        wall = statistics.median(w for w, _ in on)
+        cpu = statistics.median(c for _, c in on)
+        lo, hi = min(w for w, _ in on), max(w for w, _ in on)
+        print(f"| {trials} `{scenario}` trials | {wall:.2f} s wall ({lo:.2f} - {hi:.2f}), "
+              f"{cpu:.1f} s CPU | {off[0]:.2f} s wall ({off[1]:.1f} s CPU) | "
+              f"{off[0] / wall:.1f}x | <= {target:g} s {'met' if wall <= target else 'missed'}"
+              f"{'' if hi <= target else f' (slowest run {hi:.2f} s)'} |")
     print("trial records identical with and without batching: yes")
 
 
