@@ -330,17 +330,21 @@ def _structure_ok(parent: np.ndarray, root: np.ndarray, relevant: np.ndarray) ->
     """``(..., N)`` bool: a relevant robot's parent chain stays in its group and ends at
     its leader, a robot of its own group with no parent (pointer jumping, batched over
     leading axes; ``ceil(log2 N) + 1`` gathers, no loop over robots)."""
-    n = parent.shape[-1]
-    idx = np.broadcast_to(np.arange(n), parent.shape)
-    has = parent >= 0
-    up = np.where(has, parent, idx)
-    same = np.take_along_axis(np.broadcast_to(root, parent.shape), up, axis=-1) == root
-    anc = up
+    shape = parent.shape
+    n = shape[-1]
+    flat_parent = parent.reshape(-1, n)
+    up = np.where(flat_parent >= 0, flat_parent, np.arange(n))
+    same = np.asarray(root).take(up) == root
+    # the ancestors as indices into the flattened rows: one gather a jump
+    off = (np.arange(up.shape[0]) * n)[:, None]
+    anc = up + off
     for _ in range(max(1, int(np.ceil(np.log2(max(n, 2))))) + 1):
-        anc = np.take_along_axis(anc, anc, axis=-1)
-    top = np.take_along_axis(parent, anc, axis=-1) < 0  # the chain ends at a true root
+        anc = anc.ravel().take(anc)
+    top = flat_parent.ravel().take(anc) < 0  # the chain ends at a true root
+    anc -= off
     safe_root = np.where(root >= 0, root, 0)
-    return relevant & same & top & (anc == safe_root) & (root >= 0)
+    ok = same & top & (anc == safe_root) & (root >= 0)
+    return relevant & ok.reshape(shape)
 
 
 def tree_certificate(q, parent, root, leaders, sensing_range, obstacles=None):

@@ -687,7 +687,7 @@ class Simulation:
             hist = self.parent_history()
             has = hist >= 0
             par = np.where(has, hist, np.arange(hist.shape[1])[None, :])
-            e = traj - np.take_along_axis(traj, par[:, :, None], axis=1)
+            e = traj - traj[np.arange(traj.shape[0])[:, None], par]
             dist = np.sqrt(e[..., 0] ** 2 + e[..., 1] ** 2)
             log.max_parent_distance[: k + 1] = dist.max(axis=1) if dist.size else 0.0
         log.steps = k
