@@ -141,13 +141,54 @@ def test_live_check_runs_full_count_only_where_a_link_is_long():
     parent = np.array([-1, 0, 1, 1])
     assert live.check(q, parent, root, np.array([0])).tolist() == [True]
     assert live.full_checks == 0
-    # robot 2 hangs on a long link to 0 but is linked to 1: the full count says connected
+    # robot 2 hands over to 0 (a long link) but stays within range of its previous
+    # parent 1: the link is bridged, no full count
     parent = np.array([-1, 0, 0, 1])
     assert live.check(q, parent, root, np.array([0])).tolist() == [True]
-    assert live.full_checks == 1
+    assert live.full_checks == 0 and live.bridged == 1
+    # the same tree met for the first time (no previous parent, no grandparent): the
+    # full count decides
+    fresh = LiveConnectivity(0.8)
+    assert fresh.check(q, parent, root, np.array([0])).tolist() == [True]
+    assert fresh.full_checks == 1 and fresh.bridged == 0
     far = q.copy()
     far[2] = [2.0, 0.0]
     assert live.check(far, parent, root, np.array([0])).tolist() == [False]
+    assert live.full_checks == 1
+
+
+def test_bridges_never_prove_a_disconnected_group():
+    """Bridging by previous parents and grandparents on random trees, hand-over
+    sequences and motion, with and without a wall: always the full count's answer, and
+    it does bridge (the full count is skipped on some steps)."""
+    rng = np.random.default_rng(21)
+    bridged = 0
+    for trial in range(60):
+        obstacles = WALL if trial % 3 == 0 else None
+        n = int(rng.integers(4, 25))
+        m = int(rng.integers(1, 3))
+        leaders = np.sort(rng.choice(n, m, replace=False))
+        root = leaders[rng.integers(0, m, n)]
+        root[leaders] = leaders
+        parent = np.full(n, -1, dtype=np.intp)
+        for i in range(n):  # a random tree per group: parents among earlier members
+            if i in leaders:
+                continue
+            mates = [j for j in range(i) if root[j] == root[i] and (j in leaders or parent[j] >= 0)]
+            parent[i] = rng.choice(mates) if mates else root[i]
+        q = rng.uniform(-0.6, 0.6, (n, 2)) * rng.uniform(0.5, 2.0)
+        live = LiveConnectivity(0.8, obstacles)
+        for step in range(25):  # a test's loop over time: hand-overs and motion
+            q = q + rng.normal(0, 0.05, q.shape)
+            has_grand = (parent >= 0) & (parent[np.maximum(parent, 0)] >= 0)
+            hand = has_grand & (rng.random(n) < 0.15)
+            parent = parent.copy()
+            parent[hand] = parent[parent[hand]]
+            got = live.check(q, parent, root, leaders)
+            want = connectivity_at(q, root, leaders, 0.8, obstacles)
+            assert np.array_equal(got, want), (trial, step)
+        bridged += live.bridged
+    assert bridged > 0
 
 
 def test_certificate_refuses_cycles_foreign_parents_and_links_at_the_range():
@@ -321,10 +362,14 @@ def test_scale_pipeline_at_small_n_checks_every_step_live():
     r = sim.run()
     assert r.converged and r.group_connected.shape == (r.steps + 1, 10)
     assert r.group_connected.all()
-    # the full count ran exactly on the steps with a parent link longer than S_R (a
-    # hand-over to a grandparent up to ~0.81 m away: the groups stayed connected)
+    # the steps with a parent link longer than S_R (a hand-over to a grandparent up to
+    # ~0.81 m away) were bridged by the previous parents, or fully counted
     long = int((r.max_parent_distance[1:] ** 2 > 0.8**2 * (1 - 1e-12)).sum())
-    assert sim._live_connectivity.full_checks == long
+    live = sim._live_connectivity
+    assert long > 0 and live.bridged > 0 and live.full_checks + live.bridged == long
+    # the same answers as the post-run check of a full record (the full count there)
+    full = Simulation(q, forest, Hierarchical(0.4), k_max=3000, record="full", **PAPER).run()
+    assert np.array_equal(full.group_connected, r.group_connected)
     assert np.array_equal(connectivity_at(sim.q, sim.root, forest.leaders, 0.8),
                           r.group_connected[-1])
 

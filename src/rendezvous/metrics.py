@@ -601,14 +601,68 @@ def _steps_to_check(traj, parents, root, lead, r, obstacles, chunk=2_000_000):
     return np.flatnonzero(need)
 
 
+def _chain_clean(parent: np.ndarray, bad: np.ndarray) -> np.ndarray:
+    """``(N,)``: no ``bad`` robot on a robot's parent chain, itself included (pointer
+    jumping with an OR, ``ceil(log2 N) + 1`` rounds of two gathers)."""
+    n = parent.shape[0]
+    up = np.where(parent >= 0, parent, np.arange(n))
+    f = np.array(bad, dtype=bool, copy=True)
+    for _ in range(max(1, int(np.ceil(np.log2(max(n, 2))))) + 1):
+        f |= f.take(up)
+        up = up.take(up)
+    return ~f
+
+
+def _repair_links(q, parent, root, bad, repairable, candidates, r, obstacles, rounds=3):
+    """The robots still uncertified once long links are bridged (a certificate, R13).
+
+    A robot ``u`` whose only fault is its parent link (``repairable``: too long, or no
+    line of sight) is bridged by a candidate ``w`` (its previous parent, its
+    grandparent, ...) of its own group when ``u``-``w`` is a sensing edge (squared length
+    within ``S_R^2 (1 - 1e-12)``, line of sight with obstacles) and ``w``'s chain holds no
+    uncertified robot: ``w`` then reaches the leader over sensing edges, so ``u`` and every
+    robot that reaches ``u`` over certified links do too.  Rounds repeat with the
+    bridged robots counted as certified (a bridge uses only robots proven in an earlier
+    round, so no cycle can prove itself).  Under Algorithm 2 a hand-over ``p(u) <-
+    p(p(u))`` at ``eps`` leaves ``u`` within ``eps`` of its previous parent, a sibling with
+    a short link, so most long links are bridged at once.  Returns the new ``bad``.
+    """
+    bad = np.array(bad, dtype=bool, copy=True)
+    limit = (r * r) * (1.0 - _MARGIN)
+    for _ in range(rounds):  # a loop over rounds, not robots
+        u = np.flatnonzero(bad & repairable)
+        if not u.size:
+            break
+        clean = _chain_clean(parent, bad)
+        fixed = np.zeros(u.size, dtype=bool)
+        for cand in candidates:  # a loop over the few candidate kinds
+            w = cand.take(u)
+            ok = ~fixed & (w >= 0) & (w != u)
+            ws = np.where(ok, w, 0)
+            ok &= (root.take(ws) == root.take(u)) & clean.take(ws)
+            e = q[u] - q[ws]
+            ok &= e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1] <= limit
+            if obstacles is not None and ok.any():
+                sel = np.flatnonzero(ok)
+                a, b = np.minimum(u[sel], ws[sel]), np.maximum(u[sel], ws[sel])
+                ok[sel] = obstacles.visible_segments(q[a], q[b])
+            fixed |= ok
+        if not fixed.any():
+            break
+        bad[u[fixed]] = False
+    return bad
+
+
 class LiveConnectivity:
     """Each group's connectivity measured during a run, tree first (R13, issue 12).
 
     ``check(q, parent, root, leaders)`` returns :func:`connectivity_at`'s ``(M,)``
     answer exactly; the sparse disk graph is built only on steps where some group's
-    tree does not certify it (:func:`tree_certificate`).  It keeps the structure check
-    of the last tree and the line of sight of the last step's near parent links
-    (reused where nothing moved).
+    tree does not certify it (:func:`tree_certificate`), once its long links are bridged
+    where it can be (:func:`_repair_links`, by each robot's previous parent and its
+    grandparent).  It keeps the structure check of the last tree, each robot's previous
+    parent, and the line of sight of the last step's near parent links (reused where
+    nothing moved).
 
     Attributes
     ----------
@@ -622,22 +676,39 @@ class LiveConnectivity:
         self.full_checks = 0
         self._tree = None  # (parent, root, leaders, struct)
         self._vis = [None]
+        self._prev = None  # each robot's parent before its last change (-1: none)
+        self.bridged = 0  # steps certified only once long links were bridged
 
     def check(self, q, parent, root, leaders) -> np.ndarray:
         """``(M,)`` bool: each group's induced sensing graph connected at ``q``."""
         q = np.asarray(q, dtype=float)
         n = q.shape[0]
         t = self._tree
+        parent = np.asarray(parent)
+        if self._prev is None or self._prev.shape[0] != n:
+            self._prev = np.full(n, -1, dtype=np.intp)
+        if t is not None and t[0].shape == parent.shape:
+            moved = t[0] != parent
+            self._prev[moved] = t[0][moved]
         if (t is None or not np.array_equal(t[0], parent) or not np.array_equal(t[1], root)
                 or not np.array_equal(t[2], leaders)):
             relevant = _relevant(root, leaders, n)
-            struct = _structure_ok(np.asarray(parent)[None], root, relevant)
+            struct = _structure_ok(parent[None], root, relevant)
             t = self._tree = (np.array(parent, copy=True), np.array(root, copy=True),
                               np.array(leaders, copy=True), struct)
-        bad = _uncertified_robots(q[None], np.asarray(parent)[None], root, leaders, self.r,
+        bad = _uncertified_robots(q[None], parent[None], root, leaders, self.r,
                                   self.obstacles, struct=t[3], vis_cache=self._vis)[0]
-        ok = _groups_ok(bad, np.asarray(root), np.asarray(leaders))
+        root = np.asarray(root)
+        leaders = np.asarray(leaders)
+        ok = _groups_ok(bad, root, leaders)
         if ok.all():
+            return ok
+        grand = np.where(parent >= 0, parent.take(np.where(parent >= 0, parent, 0)), -1)
+        bad = _repair_links(q, parent, root, bad, t[3][0], (self._prev, grand), self.r,
+                            self.obstacles)
+        ok = _groups_ok(bad, root, leaders)
+        if ok.all():
+            self.bridged += 1
             return ok
         self.full_checks += 1
         return _connectivity_of_groups(q, np.asarray(root), np.asarray(leaders), ~ok, self.r,
