@@ -141,6 +141,18 @@ def test_lossless_summary_dense_and_sparse_hops_equal_build_global_graph(n):
     assert np.array_equal(hops, csgraph.shortest_path(g, directed=False, unweighted=True))
 
 
+@pytest.mark.parametrize("seed", range(30))
+def test_lossless_summary_from_edges_equals_from_the_graph(seed):
+    from rendezvous.distributed import lossless_summary, lossless_summary_edges
+    from rendezvous.graph import disk_edges, disk_graph
+
+    rng = np.random.default_rng(300 + seed)
+    n = int(rng.integers(1, 130))
+    q = rng.random((n, 2)) * rng.uniform(1, 12)
+    r = float(rng.uniform(0.4, 2.5))
+    assert lossless_summary_edges(n, disk_edges(q, r)) == lossless_summary(disk_graph(q, r))
+
+
 def test_lossless_summary_declines_large_graphs():
     import scipy.sparse as sp
 

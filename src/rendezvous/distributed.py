@@ -1046,6 +1046,28 @@ def lossless_summary(graph) -> dict | None:
     indptr, cols = g.indptr, g.indices
     deg = np.diff(indptr).astype(np.int64)
     rows = np.repeat(np.arange(n), deg)
+    return _summary_from_entries(n, rows, cols, indptr, deg)
+
+
+def lossless_summary_edges(n: int, edges: np.ndarray) -> dict | None:
+    """:func:`lossless_summary` of the graph on ``n`` robots with the undirected ``(E, 2)``
+    ``edges`` (``i < j``, each once, as :func:`rendezvous.graph.disk_edges` gives them),
+    without building the sparse matrix: the engine's reset, where ``A(0)`` is needed
+    only for this summary.  The same dict (tests/test_batch_speed_paths.py)."""
+    if n == 0 or n > DENSE_LIMIT:
+        return None
+    edges = np.asarray(edges, dtype=np.intp).reshape(-1, 2)
+    rows = np.concatenate([edges[:, 0], edges[:, 1]])
+    cols = np.concatenate([edges[:, 1], edges[:, 0]])
+    order = np.lexsort((cols, rows))  # the CSR order: by row, then column
+    rows, cols = rows[order], cols[order]
+    deg = np.bincount(rows, minlength=n).astype(np.int64)
+    indptr = np.concatenate([[0], np.cumsum(deg)])
+    return _summary_from_entries(n, rows, cols, indptr, deg)
+
+
+def _summary_from_entries(n, rows, cols, indptr, deg) -> dict:
+    """The summary dict from a symmetric graph's entries in CSR order."""
     if n <= _DENSE_BFS_LIMIT:
         n_comp, component, d = _dense_hops(n, rows, cols)
     else:

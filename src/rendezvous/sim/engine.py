@@ -370,7 +370,17 @@ class Simulation:
         if self.use_algorithm1 and self.loss_probability > 0:
             self._a1_rng = self._child_rng(7919)
         if self.use_algorithm1:
-            log.algorithm1 = self._run_algorithm1(self._current_graph())
+            summary = None
+            if self.loss_probability == 0 and not self.failed_links:
+                # at reset every robot is active: A(0) is the disk graph, whose edges alone
+                # give the lossless summary (no sparse matrix for small N)
+                from ..distributed import lossless_summary_edges
+                from ..graph import disk_edges
+
+                summary = lossless_summary_edges(
+                    n, disk_edges(self.q, self.sensing_range, self.obstacles))
+            log.algorithm1 = summary if summary is not None else self._run_algorithm1(
+                self._current_graph())
 
     def _frame_angles(self) -> np.ndarray:
         """Each robot's frame angle: its heading (plus the fixed angle of ``frames``)."""
