@@ -307,6 +307,50 @@ def test_cluster_met_equals_component_labels():
     assert outcomes == {True, False} and 20 < rejected
 
 
+def test_cell_certificate_on_large_gathered_groups():
+    """Above DENSE_CONTACT_MAX robots the cluster stop first tries the grid of cells:
+    the same answers as the full contact graph, whether the cells settle it (gathered
+    groups, clumps bridged by a chain) or not (two tight clumps in contact across a
+    cell they do not occupy), and groups that are apart."""
+    from rendezvous.sim import meeting
+    from rendezvous.sim.meeting import _cells_met, cluster_met, contact_labels
+
+    rng = np.random.default_rng(77)
+    contact = 0.23
+    side = contact / np.sqrt(2.0) * (1.0 - 1e-6)
+    settled = unsettled = apart = 0
+    for trial in range(30):
+        m = int(rng.integers(1, 4))
+        blocks = []
+        kind = trial % 3
+        for g in range(m):  # each group: two clumps of 120
+            c = np.array([side * 20 * g, side * 0.5])
+            if kind == 1:  # 0.22 m apart (in contact), two cells apart: not settled
+                pts = [c + np.array([0.15, 0.0]) + rng.normal(0, 0.002, (120, 2)),
+                       c + np.array([0.37, 0.0]) + rng.normal(0, 0.002, (120, 2))]
+            else:  # 0.5 m apart, bridged by a chain 0.1 m apart (kind 0) or not (2)
+                pts = [c + rng.normal(0, 0.02, (120, 2)),
+                       c + np.array([0.5, 0.0]) + rng.normal(0, 0.02, (120, 2))]
+                if kind == 0:
+                    pts.append(c + np.array([[0.1, 0.0], [0.2, 0.0], [0.3, 0.0], [0.4, 0.0]]))
+            blocks.append(np.concatenate(pts))
+        q = np.concatenate(blocks)
+        n = q.shape[0]
+        assert n > meeting.DENSE_CONTACT_MAX
+        start = np.cumsum([0] + [len(b) for b in blocks])[:-1]
+        group = np.concatenate([np.full(len(b), s) for b, s in zip(blocks, start)])
+        counted = np.setdiff1d(np.arange(n), start)
+        lab = contact_labels(q, contact, group)
+        want = bool((lab[counted] == lab[group[counted]]).all())
+        assert cluster_met(q, counted, group[counted], contact, group) == want
+        cert = _cells_met(q, counted, group[counted], contact, group)
+        assert not cert or want  # a certificate is never wrong
+        settled += cert
+        unsettled += want and not cert
+        apart += not want
+    assert settled and unsettled and apart, (settled, unsettled, apart)
+
+
 def test_radial_rejection_declines_groups_it_does_not_describe():
     from rendezvous.sim.meeting import radially_apart
 

@@ -166,8 +166,61 @@ def cluster_met(q: np.ndarray, counted: np.ndarray, counted_root: np.ndarray,
         return True
     if radially_apart(q, counted, counted_root, contact, group):
         return False
+    if q.shape[0] > DENSE_CONTACT_MAX and _cells_met(q, counted, counted_root, contact,
+                                                      group):
+        return True
     lab = contact_labels(q, contact, group)
     return bool((lab.take(counted) == lab.take(counted_root)).all())
+
+
+def _cells_met(q, counted, counted_root, contact, group) -> bool:
+    """``True`` when a grid of cells already joins every counted robot to its leader
+    over contacts (a certificate); ``False`` means "not settled".
+
+    Cells of side ``contact / sqrt(2)`` (less one part in a million): two robots of one
+    group in one cell are closer than ``contact``, so each group's robots in a cell are
+    all in contact.  Cells of a group are joined when the robots nearest their centres
+    are in contact (tested as the full graph tests a pair), for the eight neighbouring
+    cells.  A gathered group of ``n`` robots has about ``n^2 / 2`` contacts (50 million
+    for a hundred groups of 1,000: seconds and gigabytes for the full graph); it has a
+    few tens of cells.
+    """
+    from ..graph import component_labels
+
+    n = q.shape[0]
+    side = float(contact) / np.sqrt(2.0) * (1.0 - 1e-6)
+    mem = np.flatnonzero(group >= 0)
+    cx = np.floor(q[mem, 0] / side).astype(np.int64)
+    cy = np.floor(q[mem, 1] / side).astype(np.int64)
+    cx -= cx.min()
+    cy -= cy.min()
+    w = int(cy.max()) + 3
+    g = group.take(mem).astype(np.int64)
+    key = (g * (int(cx.max()) + 3) + cx) * w + cy  # (group, cell), one integer
+    cells, cell_of = np.unique(key, return_inverse=True)
+    # each cell's representative: its robot nearest the cell's centre
+    ox = q[mem, 0] - (np.floor(q[mem, 0] / side) + 0.5) * side
+    oy = q[mem, 1] - (np.floor(q[mem, 1] / side) + 0.5) * side
+    order = np.lexsort((ox * ox + oy * oy, cell_of))
+    first = np.ones(order.size, dtype=bool)
+    first[1:] = cell_of[order[1:]] != cell_of[order[:-1]]
+    rep = mem[order[first]]  # rep[c]: a robot of cell c (cells in sorted key order)
+    c2 = float(contact) * float(contact)
+    ci, cj = [], []
+    for dx, dy in ((1, -1), (1, 0), (1, 1), (0, 1)):  # a loop over four neighbour offsets
+        other = cells + dx * w + dy
+        pos = np.minimum(np.searchsorted(cells, other), cells.size - 1)
+        hit = np.flatnonzero(cells[pos] == other)
+        a, b = rep[hit], rep[pos[hit]]
+        e = q[a] - q[b]
+        near = e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1] < c2
+        ci.append(hit[near])
+        cj.append(pos[hit][near])
+    lab_cell = component_labels(cells.size, np.concatenate(ci), np.concatenate(cj))
+    lab = np.full(n, -1, dtype=np.intp)
+    lab[mem] = lab_cell[cell_of]
+    lc, lr = lab.take(counted), lab.take(counted_root)
+    return bool(((lc >= 0) & (lc == lr)).all())
 
 
 #: Margin (m) of the radial-gap rejection against rounding (it only rejects certain cuts).
