@@ -53,6 +53,25 @@ def machine() -> str:
     return f"{model}, {os.cpu_count()} logical CPUs"
 
 
+def calibration() -> float:
+    """Seconds of a fixed piece of work (numpy sorts and small array operations, the mix
+    a trial makes), best of three: the machine's speed at the moment, to read the
+    sweeps' figures by (the same work on this VM takes up to a third longer in a slow
+    minute)."""
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    a = rng.random(4096)
+    best = float("inf")
+    for _ in range(3):
+        t0 = time.perf_counter()
+        for _ in range(3000):
+            b = np.sort(a)
+            c = np.minimum(b[1:], b[:-1]).sum() + np.flatnonzero(a > 0.5).size
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
 def load() -> str:
     return " ".join(f"{x:.2f}" for x in os.getloadavg())
 
@@ -83,7 +102,8 @@ def records(folder: Path) -> dict:
 def main() -> None:
     import statistics
 
-    print(f"machine: {machine()}; load average before: {load()}")
+    print(f"machine: {machine()}; load average before: {load()}; calibration "
+          f"{calibration():.3f} s (lower is faster)")
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for scenario, trials, target in CASES:
@@ -101,7 +121,7 @@ def main() -> None:
             if not same:
                 raise SystemExit(f"{scenario}: batched and unbatched trial records differ")
             rows.append((scenario, trials, target, res["auto"], res["off"][0]))
-    print(f"load average after: {load()}")
+    print(f"load average after: {load()}; calibration {calibration():.3f} s")
     print()
     print(f"| sweep (--jobs {JOBS}) | --batch auto, median of {REPEAT} (fastest - slowest) "
           f"| --batch off | speed-up | target |")
