@@ -307,48 +307,76 @@ def test_cluster_met_equals_component_labels():
     assert outcomes == {True, False} and 20 < rejected
 
 
-def test_cell_certificate_on_large_gathered_groups():
-    """Above DENSE_CONTACT_MAX robots the cluster stop first tries the grid of cells:
-    the same answers as the full contact graph, whether the cells settle it (gathered
-    groups, clumps bridged by a chain) or not (two tight clumps in contact across a
-    cell they do not occupy), and groups that are apart."""
+def _same_partition(a, b):
+    """Whether two labellings split the robots the same way."""
+    _, ia = np.unique(a, return_inverse=True)
+    _, ib = np.unique(b, return_inverse=True)
+    pairs = np.unique(np.stack([ia, ib]), axis=1)
+    return pairs.shape[1] == ia.max() + 1 == ib.max() + 1
+
+
+def test_contact_labels_by_cells_equal_the_contact_graph():
+    """The cell labelling (no list of contacts) splits the robots as the contact graph
+    does: gathered clumps, clumps in contact only across a cell neither occupies, chains,
+    interleaved groups, robots outside every group, uniform scatter, cells joined only by
+    the pairs across them, a tiny chunk."""
     from rendezvous.sim import meeting
-    from rendezvous.sim.meeting import _cells_met, cluster_met, contact_labels
+    from rendezvous.sim.meeting import cluster_met, contact_labels, contact_labels_cells
 
     rng = np.random.default_rng(77)
     contact = 0.23
     side = contact / np.sqrt(2.0) * (1.0 - 1e-6)
-    settled = unsettled = apart = 0
-    for trial in range(30):
+    outcomes = set()
+    for trial in range(48):
+        kind = trial % 6
         m = int(rng.integers(1, 4))
         blocks = []
-        kind = trial % 3
-        for g in range(m):  # each group: two clumps of 120
-            c = np.array([side * 20 * g, side * 0.5])
-            if kind == 1:  # 0.22 m apart (in contact), two cells apart: not settled
-                pts = [c + np.array([0.15, 0.0]) + rng.normal(0, 0.002, (120, 2)),
-                       c + np.array([0.37, 0.0]) + rng.normal(0, 0.002, (120, 2))]
-            else:  # 0.5 m apart, bridged by a chain 0.1 m apart (kind 0) or not (2)
+        for g in range(m):
+            c = np.array([side * 20 * g, side * 0.5]) + rng.uniform(-1, 1, 2) * (kind == 4)
+            if kind == 0:  # two clumps bridged by a chain 0.1 m apart
                 pts = [c + rng.normal(0, 0.02, (120, 2)),
-                       c + np.array([0.5, 0.0]) + rng.normal(0, 0.02, (120, 2))]
-                if kind == 0:
-                    pts.append(c + np.array([[0.1, 0.0], [0.2, 0.0], [0.3, 0.0], [0.4, 0.0]]))
+                       c + [0.5, 0.0] + rng.normal(0, 0.02, (120, 2)),
+                       c + np.array([[0.1, 0.0], [0.2, 0.0], [0.3, 0.0], [0.4, 0.0]])]
+            elif kind == 1:  # 0.22 m apart (in contact) across an empty cell
+                pts = [c + [0.15, 0.0] + rng.normal(0, 0.002, (120, 2)),
+                       c + [0.37, 0.0] + rng.normal(0, 0.002, (120, 2))]
+            elif kind == 2:  # apart
+                pts = [c + rng.normal(0, 0.02, (120, 2)),
+                       c + [0.5, 0.0] + rng.normal(0, 0.02, (120, 2))]
+            elif kind == 3:  # uniform scatter: many small components
+                pts = [c + rng.uniform(0, 1.5, (130, 2))]
+            elif kind == 5:  # two cells apart, centres out of contact, edges in contact:
+                # only the pairs across the cells join them
+                y = side * 0.5
+                pts = [c + [0.5 * side, y] + rng.normal(0, 0.003, (110, 2)),
+                       c + [2.5 * side, y] + rng.normal(0, 0.003, (110, 2)),
+                       c + np.array([[0.95 * side, y], [2.05 * side, y]])]
+            else:  # a gathered disc
+                pts = [c + rng.normal(0, 0.08, (250, 2))]
             blocks.append(np.concatenate(pts))
         q = np.concatenate(blocks)
         n = q.shape[0]
-        assert n > meeting.DENSE_CONTACT_MAX
         start = np.cumsum([0] + [len(b) for b in blocks])[:-1]
         group = np.concatenate([np.full(len(b), s) for b, s in zip(blocks, start)])
-        counted = np.setdiff1d(np.arange(n), start)
-        lab = contact_labels(q, contact, group)
-        want = bool((lab[counted] == lab[group[counted]]).all())
-        assert cluster_met(q, counted, group[counted], contact, group) == want
-        cert = _cells_met(q, counted, group[counted], contact, group)
-        assert not cert or want  # a certificate is never wrong
-        settled += cert
-        unsettled += want and not cert
-        apart += not want
-    assert settled and unsettled and apart, (settled, unsettled, apart)
+        if trial % 4 == 3:  # interleave two groups in space, and leave some robots out
+            group = np.where(rng.random(n) < 0.3, start[0], group)
+            group[rng.random(n) < 0.05] = -1
+            group[start] = start
+        want = contact_labels(q, contact, group)
+        old = meeting.CELL_PAIR_CHUNK
+        for chunk in (old, 7):  # one pass, and many small ones
+            meeting.CELL_PAIR_CHUNK = chunk
+            try:
+                got = contact_labels_cells(q, contact, group)
+            finally:
+                meeting.CELL_PAIR_CHUNK = old
+            assert _same_partition(got, want), (trial, chunk)
+        counted = np.setdiff1d(np.flatnonzero(group >= 0), start)
+        met = bool((want[counted] == want[group[counted]]).all())
+        if n > meeting.DENSE_CONTACT_MAX:
+            assert cluster_met(q, counted, group[counted], contact, group) == met
+        outcomes.add(met)
+    assert outcomes == {True, False}
 
 
 def test_radial_rejection_declines_groups_it_does_not_describe():

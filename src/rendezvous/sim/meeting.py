@@ -166,61 +166,95 @@ def cluster_met(q: np.ndarray, counted: np.ndarray, counted_root: np.ndarray,
         return True
     if radially_apart(q, counted, counted_root, contact, group):
         return False
-    if q.shape[0] > DENSE_CONTACT_MAX and _cells_met(q, counted, counted_root, contact,
-                                                      group):
-        return True
-    lab = contact_labels(q, contact, group)
+    if q.shape[0] > DENSE_CONTACT_MAX:  # the same components, without every contact
+        lab = contact_labels_cells(q, contact, group)
+    else:
+        lab = contact_labels(q, contact, group)
     return bool((lab.take(counted) == lab.take(counted_root)).all())
 
 
-def _cells_met(q, counted, counted_root, contact, group) -> bool:
-    """``True`` when a grid of cells already joins every counted robot to its leader
-    over contacts (a certificate); ``False`` means "not settled".
+#: Most cross-cell pairs measured at once by :func:`contact_labels_cells`.
+CELL_PAIR_CHUNK = 2_000_000
 
-    Cells of side ``contact / sqrt(2)`` (less one part in a million): two robots of one
-    group in one cell are closer than ``contact``, so each group's robots in a cell are
-    all in contact.  Cells of a group are joined when the robots nearest their centres
-    are in contact (tested as the full graph tests a pair), for the eight neighbouring
-    cells.  A gathered group of ``n`` robots has about ``n^2 / 2`` contacts (50 million
-    for a hundred groups of 1,000: seconds and gigabytes for the full graph); it has a
-    few tens of cells.
+
+def contact_labels_cells(q: np.ndarray, contact: float, group: np.ndarray) -> np.ndarray:
+    """:func:`contact_labels`' components, without listing every contact.
+
+    A gathered group of ``n`` robots has about ``n^2 / 2`` contacts (50 million, several
+    GB, for a hundred groups of 1,000).  Cells of side ``contact / sqrt(2)`` (less one
+    part in a million) hold robots that are all in contact with each other (a group's
+    robots in one cell form a clique), and a contact can only join cells at most two
+    apart in each direction.  Cells are joined first through the robots nearest their
+    centres; then, for the neighbouring cells still apart, every pair across them is
+    measured (the same strict squared test as :func:`contact_labels`), so the components
+    are exactly the contact graph's.  Returns a label per robot (equal labels:
+    connected; a robot with ``group < 0`` alone).
     """
     from ..graph import component_labels
 
     n = q.shape[0]
-    side = float(contact) / np.sqrt(2.0) * (1.0 - 1e-6)
+    lab = np.arange(n, dtype=np.intp) + n  # outside every group: alone
     mem = np.flatnonzero(group >= 0)
-    cx = np.floor(q[mem, 0] / side).astype(np.int64)
-    cy = np.floor(q[mem, 1] / side).astype(np.int64)
-    cx -= cx.min()
-    cy -= cy.min()
-    w = int(cy.max()) + 3
-    g = group.take(mem).astype(np.int64)
-    key = (g * (int(cx.max()) + 3) + cx) * w + cy  # (group, cell), one integer
+    if not mem.size:
+        return lab
+    side = float(contact) / np.sqrt(2.0) * (1.0 - 1e-6)
+    fx = np.floor(q[mem, 0] / side)
+    fy = np.floor(q[mem, 1] / side)
+    cx = (fx - fx.min()).astype(np.int64) + 2
+    cy = (fy - fy.min()).astype(np.int64) + 2
+    w = int(cy.max()) + 5
+    xs = int(cx.max()) + 5
+    key = (group.take(mem).astype(np.int64) * xs + cx) * w + cy  # (group, cell)
     cells, cell_of = np.unique(key, return_inverse=True)
-    # each cell's representative: its robot nearest the cell's centre
-    ox = q[mem, 0] - (np.floor(q[mem, 0] / side) + 0.5) * side
-    oy = q[mem, 1] - (np.floor(q[mem, 1] / side) + 0.5) * side
-    order = np.lexsort((ox * ox + oy * oy, cell_of))
-    first = np.ones(order.size, dtype=bool)
-    first[1:] = cell_of[order[1:]] != cell_of[order[:-1]]
-    rep = mem[order[first]]  # rep[c]: a robot of cell c (cells in sorted key order)
+    nc = cells.size
+    order = np.argsort(cell_of, kind="stable")
+    bounds = np.searchsorted(cell_of[order], np.arange(nc + 1))
+    size = np.diff(bounds)
+    ox = q[mem, 0] - (fx + 0.5) * side
+    oy = q[mem, 1] - (fy + 0.5) * side
+    near = np.lexsort((ox * ox + oy * oy, cell_of))
+    rep = mem[near[bounds[:-1]]]  # each cell's robot nearest its centre
     c2 = float(contact) * float(contact)
-    ci, cj = [], []
-    for dx, dy in ((1, -1), (1, 0), (1, 1), (0, 1)):  # a loop over four neighbour offsets
-        other = cells + dx * w + dy
-        pos = np.minimum(np.searchsorted(cells, other), cells.size - 1)
-        hit = np.flatnonzero(cells[pos] == other)
-        a, b = rep[hit], rep[pos[hit]]
+
+    def touching(a, b):
         e = q[a] - q[b]
-        near = e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1] < c2
-        ci.append(hit[near])
-        cj.append(pos[hit][near])
-    lab_cell = component_labels(cells.size, np.concatenate(ci), np.concatenate(cj))
-    lab = np.full(n, -1, dtype=np.intp)
-    lab[mem] = lab_cell[cell_of]
-    lc, lr = lab.take(counted), lab.take(counted_root)
-    return bool(((lc >= 0) & (lc == lr)).all())
+        return e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1] < c2
+
+    pairs = []  # neighbouring cells (c, d), each pair once
+    for dx in range(0, 3):  # a loop over the 12 offsets of half a 5 x 5 block
+        for dy in range(-2, 3):
+            if dx == 0 and dy <= 0:
+                continue
+            other = cells + dx * w + dy
+            pos = np.minimum(np.searchsorted(cells, other), nc - 1)
+            hit = np.flatnonzero(cells[pos] == other)
+            pairs.append((hit, pos[hit]))
+    pc = np.concatenate([p[0] for p in pairs])
+    pd = np.concatenate([p[1] for p in pairs])
+    joined = touching(rep[pc], rep[pd])
+    ei, ej = [pc[joined]], [pd[joined]]
+    cl = component_labels(nc, ei[0], ej[0])
+    rest = np.flatnonzero(~joined & (cl[pc] != cl[pd]))
+    members = mem[order]  # robots grouped by cell
+    while rest.size:  # chunks of cell pairs still apart: every pair across them
+        cost = np.cumsum(size[pc[rest]] * size[pd[rest]])
+        take = max(1, int(np.searchsorted(cost, CELL_PAIR_CHUNK, side="right")))
+        chunk, rest = rest[:take], rest[take:]
+        c, d = pc[chunk], pd[chunk]
+        sc, sd = size[c], size[d]
+        per = sc * sd
+        which = np.repeat(np.arange(chunk.size), per)
+        k = np.arange(int(per.sum())) - np.repeat(np.cumsum(per) - per, per)
+        a = members[bounds[c][which] + k // sd[which]]
+        b = members[bounds[d][which] + k % sd[which]]
+        hit = np.zeros(chunk.size, dtype=bool)
+        hit[which[touching(a, b)]] = True
+        ei.append(c[hit])
+        ej.append(d[hit])
+        cl = component_labels(nc, np.concatenate(ei), np.concatenate(ej))
+        rest = rest[cl[pc[rest]] != cl[pd[rest]]]
+    lab[mem] = cl[cell_of]
+    return lab
 
 
 #: Margin (m) of the radial-gap rejection against rounding (it only rejects certain cuts).
