@@ -29,6 +29,16 @@ def _close_figures():
     plt.close("all")
 
 
+def default_sigint():
+    """``preexec_fn`` for a child that a test interrupts with SIGINT: the default
+    disposition, whatever this process inherited (a shell's background job, ``cmd &``,
+    starts with SIGINT ignored, and an ignored signal stays ignored across exec, so
+    Python would never raise KeyboardInterrupt in the child)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def tiny_scenario(**overrides):
     """A small valid scenario mapping (explicit positions on a line)."""
     data = {

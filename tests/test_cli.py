@@ -8,7 +8,7 @@ import yaml
 
 from rendezvous.results import RunResult
 
-from conftest import tiny_scenario
+from conftest import default_sigint, tiny_scenario
 
 JSON_KEYS = {
     "converged", "truncated", "k_stop", "steps", "d_sum", "n_robots", "leaders", "groups",
@@ -305,7 +305,7 @@ def test_ctrl_c_during_run_out_leaves_no_folder(tmp_path):
     out = tmp_path / "res"
     proc = subprocess.Popen([sys.executable, "-m", "rendezvous", "run", str(path), "--out",
                              str(out), "--no-progress"], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True, preexec_fn=default_sigint)
     try:
         deadline = time.monotonic() + 60
         while not [q for q in tmp_path.iterdir() if ".partial-" in q.name]:

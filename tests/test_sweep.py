@@ -15,6 +15,8 @@ import pytest
 from rendezvous.errors import MissingExtraError, ScenarioError
 from rendezvous.sweep import make_spec, parse_set, run_sweep, trial_seeds
 
+from conftest import default_sigint
+
 SMALL = "scenario2_m2"
 SETS = ["robots.count=12,16"]
 TABLES = ("results.csv", "aggregate.csv", "aggregate.md")
@@ -443,7 +445,8 @@ def test_ctrl_c_says_how_to_resume(tmp_path):
            "--no-figures", "--out", str(out)]
     # a terminal's Ctrl-C reaches the whole process group: the sweep and its workers
     proc = subprocess.Popen([sys.executable, "-m", "rendezvous", *cmd], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=default_sigint)
     deadline = time.time() + 90
     while time.time() < deadline:
         if (out / "trials").exists() and len(list((out / "trials").glob("*.json"))) >= 2:
