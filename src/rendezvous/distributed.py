@@ -123,6 +123,7 @@ __all__ = [
     "Algorithm1Figures",
     "algorithm1_figures",
     "lossless_summary",
+    "lossless_summary_edges",
     "local_lists",
     "InvalidGraphError",
     "GraphTooLargeError",

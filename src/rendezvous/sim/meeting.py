@@ -51,7 +51,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["ring_count", "realizable_radius", "contact_labels", "cluster_met", "MeetingRule",
+__all__ = ["ring_count", "realizable_radius", "contact_labels", "contact_labels_cells",
+           "cluster_met", "MeetingRule",
            "MEETING_RULES", "STOPS"]
 
 MEETING_RULES = ("paper", "realizable")
