@@ -1022,7 +1022,8 @@ def lossless_summary(graph) -> dict | None:
     ``rounds_to_detect`` one more quiet round (R20), ``messages = sum_i deg(i)
     (complete_round[i] + 1)`` over robots with neighbours and ``edge_records = sum_i deg(i)
     E_i``.  For the few tens of robots of a Monte-Carlo trial (the engine's reset) one
-    :func:`scipy.sparse.csgraph.shortest_path` call gives them all, several times faster
+    hop table gives them all (dense frontier products up to ``_DENSE_BFS_LIMIT``
+    robots, :func:`scipy.sparse.csgraph.shortest_path` above), several times faster
     than simulating the rounds; :func:`algorithm1_figures` computes the same figures for
     large swarms without the dense table.  The dicts are equal
     (tests/test_batch_speed_paths.py).

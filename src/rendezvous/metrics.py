@@ -326,6 +326,11 @@ def group_connectivity_segments(
 _MARGIN = 1e-12
 
 
+def _jumps(n: int) -> int:
+    """Pointer-jumping rounds that reach the end of any parent chain of ``n`` robots."""
+    return max(1, int(np.ceil(np.log2(max(n, 2))))) + 1
+
+
 def _structure_ok(parent: np.ndarray, root: np.ndarray, relevant: np.ndarray) -> np.ndarray:
     """``(..., N)`` bool: a relevant robot's parent chain stays in its group and ends at
     its leader, a robot of its own group with no parent (pointer jumping, batched over
@@ -338,7 +343,7 @@ def _structure_ok(parent: np.ndarray, root: np.ndarray, relevant: np.ndarray) ->
     # the ancestors as indices into the flattened rows: one gather a jump
     off = (np.arange(up.shape[0]) * n)[:, None]
     anc = up + off
-    for _ in range(max(1, int(np.ceil(np.log2(max(n, 2))))) + 1):
+    for _ in range(_jumps(n)):
         anc = anc.ravel().take(anc)
     top = flat_parent.ravel().take(anc) < 0  # the chain ends at a true root
     anc -= off
@@ -607,7 +612,7 @@ def _chain_clean(parent: np.ndarray, bad: np.ndarray) -> np.ndarray:
     n = parent.shape[0]
     up = np.where(parent >= 0, parent, np.arange(n))
     f = np.array(bad, dtype=bool, copy=True)
-    for _ in range(max(1, int(np.ceil(np.log2(max(n, 2))))) + 1):
+    for _ in range(_jumps(n)):
         f |= f.take(up)
         up = up.take(up)
     return ~f
@@ -711,8 +716,7 @@ class LiveConnectivity:
             self.bridged += 1
             return ok
         self.full_checks += 1
-        return _connectivity_of_groups(q, np.asarray(root), np.asarray(leaders), ~ok, self.r,
-                                       self.obstacles, ok)
+        return _connectivity_of_groups(q, root, leaders, ~ok, self.r, self.obstacles, ok)
 
 
 def _connectivity_of_groups(q, root, leaders, ask, r, obstacles, known):

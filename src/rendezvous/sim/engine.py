@@ -370,17 +370,7 @@ class Simulation:
         if self.use_algorithm1 and self.loss_probability > 0:
             self._a1_rng = self._child_rng(7919)
         if self.use_algorithm1:
-            summary = None
-            if self.loss_probability == 0 and not self.failed_links:
-                # at reset every robot is active: A(0) is the disk graph, whose edges alone
-                # give the lossless summary (no sparse matrix for small N)
-                from ..distributed import lossless_summary_edges
-                from ..graph import disk_edges
-
-                summary = lossless_summary_edges(
-                    n, disk_edges(self.q, self.sensing_range, self.obstacles))
-            log.algorithm1 = summary if summary is not None else self._run_algorithm1(
-                self._current_graph())
+            log.algorithm1 = self._run_algorithm1()
 
     def _frame_angles(self) -> np.ndarray:
         """Each robot's frame angle: its heading (plus the fixed angle of ``frames``)."""
@@ -629,13 +619,27 @@ class Simulation:
         w = row_norm(q[e[:, 0]] - q[e[:, 1]]) if len(e) else np.empty(0)
         return _csr_from_edges(n, e, w)
 
-    def _run_algorithm1(self, graph) -> dict:
-        from ..distributed import build_global_graph, lossless_summary
+    def _run_algorithm1(self, graph=None) -> dict:
+        """Algorithm 1's summary on ``graph`` (``A(k)``; ``None``: the current graph).
 
-        if self.loss_probability == 0:  # the same dict from hop distances (small N)
-            d = lossless_summary(graph)
+        Without loss the same dict comes from hop distances (small N); with no graph
+        given and no failed link it comes from the disk edges alone (at reset every
+        robot is active, so ``A(0)`` is the disk graph), with no sparse matrix.
+        """
+        from ..distributed import build_global_graph, lossless_summary, lossless_summary_edges
+
+        if self.loss_probability == 0:
+            if graph is None and not self.failed_links and self.active.all():
+                from ..graph import disk_edges
+
+                d = lossless_summary_edges(
+                    self.q.shape[0], disk_edges(self.q, self.sensing_range, self.obstacles))
+            else:
+                graph = self._current_graph() if graph is None else graph
+                d = lossless_summary(graph)
             if d is not None:
                 return d
+        graph = self._current_graph() if graph is None else graph
         res = build_global_graph(graph, loss_probability=self.loss_probability,
                                  seed=self._a1_rng)
         d = res.to_dict()
